@@ -1,0 +1,464 @@
+//! Arc-by-arc integration of (1.1) under relay controls: final states, dense samples,
+//! the event "first zero of a velocity", and the variational equations that give exact
+//! derivatives of the end state with respect to every switching time.
+//!
+//! Every arc is integrated on its own, so no step ever crosses a switching time.
+
+pub mod dop853;
+
+pub use dop853::{DEFAULT_TOL, IntegrationError, Tolerance};
+
+use crate::control::{Arc, Relay};
+use crate::model::{Arm, State};
+use dop853::{Flow, Options, Rhs, integrate};
+
+struct StateFlow<'a> {
+    arm: &'a Arm,
+    m: [f64; 2],
+}
+
+impl Rhs<4> for StateFlow<'_> {
+    #[inline]
+    fn eval(&self, _t: f64, y: &[f64; 4], dy: &mut [f64; 4]) {
+        *dy = self.arm.rhs(y, self.m);
+    }
+}
+
+/// State and its state-transition matrix `Φ` (row-major in `y[4..20]`): `Φ' = (∂f/∂x) Φ`.
+struct StmFlow<'a> {
+    arm: &'a Arm,
+    m: [f64; 2],
+}
+
+impl Rhs<20> for StmFlow<'_> {
+    #[inline]
+    fn eval(&self, _t: f64, y: &[f64; 20], dy: &mut [f64; 20]) {
+        let x = [y[0], y[1], y[2], y[3]];
+        let (f, [r1, r3]) = self.arm.linearization(&x, self.m);
+        dy[..4].copy_from_slice(&f);
+        // Rows 0 and 2 of ∂f/∂x pick rows 1 and 3 of Φ; r[0] = −r[2].
+        for j in 0..4 {
+            let (p0, p1, p2, p3) = (y[4 + j], y[8 + j], y[12 + j], y[16 + j]);
+            let d = p0 - p2;
+            dy[4 + j] = p1;
+            dy[8 + j] = r1[0] * d + r1[1] * p1 + r1[3] * p3;
+            dy[12 + j] = p3;
+            dy[16 + j] = r3[0] * d + r3[1] * p1 + r3[3] * p3;
+        }
+    }
+}
+
+fn options(tol: Tolerance, h0: f64, n_err: usize) -> Options {
+    Options {
+        tol,
+        n_err,
+        h0,
+        ..Options::default()
+    }
+}
+
+/// State at `T` from `x0` under `u`.
+///
+/// ```
+/// use regionmap::{control::Relay, integrate, model::Arm};
+/// let arm = Arm::new(1.0 / 3.0, 1.0 / 3.0, 0.0, 2.0).unwrap(); // l = 0: (4.5) is exact
+/// let u = Relay::new([2.0, 1.0], [1, 1], [vec![1.0], vec![5.0 / 6.0, 11.0 / 6.0]], 2.0).unwrap();
+/// let x = integrate::final_state(&arm, [0.0; 4], &u, integrate::DEFAULT_TOL).unwrap();
+/// assert!((x[0] - 1.0).abs() < 1e-12 && (x[2] - 2.0).abs() < 1e-12);
+/// ```
+pub fn final_state(
+    arm: &Arm,
+    x0: State,
+    u: &Relay,
+    tol: Tolerance,
+) -> Result<State, IntegrationError> {
+    let mut x = x0;
+    let mut h = 0.0;
+    for arc in u.arcs() {
+        let end = integrate(
+            &StateFlow { arm, m: arc.m },
+            arc.t0,
+            x,
+            arc.t1,
+            options(tol, h, 0),
+            false,
+            |_, _, _, _, _| Flow::Continue,
+        )?;
+        x = end.y;
+        h = end.h_next;
+    }
+    Ok(x)
+}
+
+/// End state and its exact first derivatives with respect to the control's times.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sensitivity {
+    /// `x(T)`.
+    pub x_final: State,
+    /// `∂x(T)/∂T = f(x(T), M(T⁻))`.
+    pub d_final_time: State,
+    /// `∂x(T)/∂τ` for each switching time τ of each drive, in the order of
+    /// [`Relay::switches`]: `Φ(T, τ) (f(x(τ), M⁻) − f(x(τ), M⁺))`.
+    pub d_switch: [Vec<State>; 2],
+    /// `Φ(T, 0)`.
+    pub stm: [[f64; 4]; 4],
+}
+
+type Mat4 = [[f64; 4]; 4];
+
+fn mat_mul(a: &Mat4, b: &Mat4) -> Mat4 {
+    std::array::from_fn(|i| std::array::from_fn(|j| (0..4).map(|k| a[i][k] * b[k][j]).sum()))
+}
+
+fn mat_vec(a: &Mat4, v: &State) -> State {
+    std::array::from_fn(|i| (0..4).map(|k| a[i][k] * v[k]).sum())
+}
+
+const IDENTITY: Mat4 = [
+    [1.0, 0.0, 0.0, 0.0],
+    [0.0, 1.0, 0.0, 0.0],
+    [0.0, 0.0, 1.0, 0.0],
+    [0.0, 0.0, 0.0, 1.0],
+];
+
+/// States at the arc boundaries and the state-transition matrix of every arc.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArcFlows {
+    /// Boundaries `0 = b_0 < … < b_n = T` (see [`Relay::boundaries`]).
+    pub times: Vec<f64>,
+    /// `x(b_k)`, `k = 0..=n`.
+    pub states: Vec<State>,
+    /// `Φ(b_{k+1}, b_k)`, `k = 0..n`.
+    pub stms: Vec<Mat4>,
+}
+
+/// Integrates the state with its variational equations, arc by arc (the STM restarts
+/// from the identity at every boundary). Step control uses the state only.
+pub fn arc_flows(
+    arm: &Arm,
+    x0: State,
+    u: &Relay,
+    tol: Tolerance,
+) -> Result<ArcFlows, IntegrationError> {
+    let times = u.boundaries();
+    let mut states = Vec::with_capacity(times.len());
+    let mut stms = Vec::with_capacity(times.len());
+    states.push(x0);
+    let mut h = 0.0;
+    for w in times.windows(2) {
+        let x = *states.last().expect("non-empty");
+        let mut y = [0.0; 20];
+        y[..4].copy_from_slice(&x);
+        for i in 0..4 {
+            y[4 + 5 * i] = 1.0;
+        }
+        let m = u.torque(w[0]);
+        let end = integrate(
+            &StmFlow { arm, m },
+            w[0],
+            y,
+            w[1],
+            options(tol, h, 4),
+            false,
+            |_, _, _, _, _| Flow::Continue,
+        )?;
+        h = end.h_next;
+        states.push([end.y[0], end.y[1], end.y[2], end.y[3]]);
+        stms.push(std::array::from_fn(|i| {
+            std::array::from_fn(|j| end.y[4 + 4 * i + j])
+        }));
+    }
+    Ok(ArcFlows {
+        times,
+        states,
+        stms,
+    })
+}
+
+/// End state and its derivatives with respect to T and to every switching time.
+pub fn sensitivity(
+    arm: &Arm,
+    x0: State,
+    u: &Relay,
+    tol: Tolerance,
+) -> Result<Sensitivity, IntegrationError> {
+    let flows = arc_flows(arm, x0, u, tol)?;
+    let n = flows.stms.len();
+    // suffix[k] = Φ(T, b_k).
+    let mut suffix = vec![IDENTITY; n + 1];
+    for k in (0..n).rev() {
+        suffix[k] = mat_mul(&suffix[k + 1], &flows.stms[k]);
+    }
+    let x_final = *flows.states.last().expect("non-empty");
+    let d_final_time = arm.rhs(&x_final, u.torque(u.t_final()));
+    let d_switch = std::array::from_fn(|d| {
+        u.switches(d)
+            .iter()
+            .enumerate()
+            .map(|(j, &tau)| {
+                let k = flows
+                    .times
+                    .binary_search_by(|b| b.total_cmp(&tau))
+                    .expect("switching time is a boundary");
+                let x = flows.states[k];
+                let mut before = [0.0; 2];
+                let mut after = [0.0; 2];
+                before[d] = u.level(d, j);
+                after[d] = u.level(d, j + 1);
+                let fb = arm.rhs(&x, before);
+                let fa = arm.rhs(&x, after);
+                let jump: State = std::array::from_fn(|i| fb[i] - fa[i]);
+                mat_vec(&suffix[k], &jump)
+            })
+            .collect()
+    });
+    Ok(Sensitivity {
+        x_final,
+        d_final_time,
+        d_switch,
+        stm: suffix[0],
+    })
+}
+
+/// One sample of a simulated motion.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Time.
+    pub t: f64,
+    /// State `(φ1, φ1', φ2, φ2')` (rotated frame of (1.6)).
+    pub x: State,
+    /// Torques `(M1, M2)` at `t` (right-continuous; at T the last arc's).
+    pub m: [f64; 2],
+}
+
+/// Samples at `0, dt, 2dt, …`, at every switching time and at `T`, in time order, from
+/// the dense output (7th order) of each arc.
+pub fn samples(
+    arm: &Arm,
+    x0: State,
+    u: &Relay,
+    dt: f64,
+    tol: Tolerance,
+) -> Result<Vec<Sample>, IntegrationError> {
+    let mut out = Vec::new();
+    let mut x = x0;
+    let mut h = 0.0;
+    let arcs = u.arcs();
+    let push = |out: &mut Vec<Sample>, t: f64, x: State| {
+        out.push(Sample {
+            t,
+            x,
+            m: u.torque(t),
+        })
+    };
+    push(&mut out, 0.0, x0);
+    for arc in &arcs {
+        let Arc { t0, t1, m } = *arc;
+        let mut next = ((t0 / dt).floor() as i64 + 1) as f64 * dt;
+        let end = integrate(
+            &StateFlow { arm, m },
+            t0,
+            x,
+            t1,
+            options(tol, h, 0),
+            true,
+            |_, _, s1, _, dense| {
+                let dense = dense.expect("dense output requested");
+                while next < s1.min(t1) - 1e-12 * dt {
+                    if next > t0 + 1e-12 * dt {
+                        push(&mut out, next, dense.at(next));
+                    }
+                    next += dt;
+                }
+                Flow::Continue
+            },
+        )?;
+        x = end.y;
+        h = end.h_next;
+        push(&mut out, t1, x);
+    }
+    // At T, the torques of the last arc.
+    if let Some(last) = out.last_mut() {
+        last.m = u.torque(u.t_final());
+    }
+    Ok(out)
+}
+
+/// Which angular velocity an event watches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Velocity {
+    /// φ1'.
+    Phi1,
+    /// φ2'.
+    Phi2,
+}
+
+/// A located event.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Event {
+    /// Time of the event.
+    pub t: f64,
+    /// State there.
+    pub x: State,
+    /// Which velocity vanished.
+    pub which: Velocity,
+}
+
+/// The first instant after the start at which one of the watched velocities changes
+/// sign (the event of the semi-inverse method, section 3.1), searched on `[0, T]`.
+/// Returns `None` if neither changes sign before T.
+pub fn first_velocity_zero(
+    arm: &Arm,
+    x0: State,
+    u: &Relay,
+    watch: &[Velocity],
+    tol: Tolerance,
+) -> Result<Option<Event>, IntegrationError> {
+    let mut x = x0;
+    let mut h = 0.0;
+    for arc in u.arcs() {
+        let mut found: Option<(f64, Velocity)> = None;
+        let end = integrate(
+            &StateFlow { arm, m: arc.m },
+            arc.t0,
+            x,
+            arc.t1,
+            options(tol, h, 0),
+            true,
+            |t0, y0, t1, y1, dense| {
+                let dense = dense.expect("dense output requested");
+                let mut best: Option<(f64, Velocity)> = None;
+                for &w in watch {
+                    let i = match w {
+                        Velocity::Phi1 => 1,
+                        Velocity::Phi2 => 3,
+                    };
+                    let (g0, g1) = (y0[i], y1[i]);
+                    if g0 == 0.0 || g0.signum() == g1.signum() && g1 != 0.0 {
+                        continue;
+                    }
+                    let tz = if g1 == 0.0 {
+                        t1
+                    } else {
+                        root(|t| dense.component(i, t), t0, g0, t1, g1)
+                    };
+                    if best.is_none_or(|(tb, _)| tz < tb) {
+                        best = Some((tz, w));
+                    }
+                }
+                match best {
+                    Some((tz, w)) => {
+                        found = Some((tz, w));
+                        Flow::StopAt(tz)
+                    }
+                    None => Flow::Continue,
+                }
+            },
+        )?;
+        if let Some((t, which)) = found {
+            return Ok(Some(Event { t, x: end.y, which }));
+        }
+        x = end.y;
+        h = end.h_next;
+    }
+    Ok(None)
+}
+
+/// Root of `g` on `[a, b]` with `g(a)·g(b) < 0`: Illinois regula falsi to round-off.
+fn root(g: impl Fn(f64) -> f64, mut a: f64, mut ga: f64, mut b: f64, mut gb: f64) -> f64 {
+    let mut side = 0;
+    for _ in 0..200 {
+        let c = (a * gb - b * ga) / (gb - ga);
+        let gc = g(c);
+        if gc == 0.0 || (b - a).abs() <= 4.0 * f64::EPSILON * b.abs().max(1.0) {
+            return c;
+        }
+        if gc.signum() == gb.signum() {
+            b = c;
+            gb = gc;
+            if side == -1 {
+                ga *= 0.5;
+            }
+            side = -1;
+        } else {
+            a = c;
+            ga = gc;
+            if side == 1 {
+                gb *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    0.5 * (a + b)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn relay(arm: &Arm, s: [i8; 2], sw: [Vec<f64>; 2], t: f64) -> Relay {
+        Relay::new(arm.limits(), s, sw, t).unwrap()
+    }
+
+    #[test]
+    fn switching_derivatives_match_finite_differences() {
+        let arm = Arm::new(0.3, 0.5, 0.5, 1.7).unwrap();
+        let x0 = [0.0, 0.0, 0.4, 0.0];
+        let base = [vec![0.9], vec![0.6, 1.4]];
+        let u = relay(&arm, [1, -1], base.clone(), 2.0);
+        let s = sensitivity(&arm, x0, &u, Tolerance::uniform(1e-13)).unwrap();
+        let h = 1e-6;
+        for d in 0..2 {
+            for j in 0..base[d].len() {
+                let mut p = base.clone();
+                let mut m = base.clone();
+                p[d][j] += h;
+                m[d][j] -= h;
+                let xp = final_state(&arm, x0, &relay(&arm, [1, -1], p, 2.0), DEFAULT_TOL).unwrap();
+                let xm = final_state(&arm, x0, &relay(&arm, [1, -1], m, 2.0), DEFAULT_TOL).unwrap();
+                for i in 0..4 {
+                    let fd = (xp[i] - xm[i]) / (2.0 * h);
+                    assert!((fd - s.d_switch[d][j][i]).abs() < 1e-6, "d{d} j{j} i{i}");
+                }
+            }
+        }
+        let xp = final_state(
+            &arm,
+            x0,
+            &relay(&arm, [1, -1], base.clone(), 2.0 + h),
+            DEFAULT_TOL,
+        )
+        .unwrap();
+        let xm = final_state(&arm, x0, &relay(&arm, [1, -1], base, 2.0 - h), DEFAULT_TOL).unwrap();
+        for i in 0..4 {
+            assert!(((xp[i] - xm[i]) / (2.0 * h) - s.d_final_time[i]).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn samples_hit_switches_and_end() {
+        let arm = Arm::paper();
+        let u = relay(&arm, [1, 1], [vec![1.0], vec![0.95, 1.9]], 2.1);
+        let s = samples(&arm, [0.0; 4], &u, 0.1, DEFAULT_TOL).unwrap();
+        let ts: Vec<f64> = s.iter().map(|s| s.t).collect();
+        for t in [0.0, 0.95, 1.0, 1.9, 2.1] {
+            assert!(ts.contains(&t), "{t} missing");
+        }
+        assert!(ts.windows(2).all(|w| w[0] < w[1]));
+        let end = final_state(&arm, [0.0; 4], &u, DEFAULT_TOL).unwrap();
+        assert_eq!(s.last().unwrap().x, end);
+    }
+
+    #[test]
+    fn velocity_event_matches_closed_form_at_l0() {
+        // l = 0: I2 φ2'' = M2, so φ2' first vanishes at 2·t2 under a single M2 switch at t2.
+        let arm = Arm::new(0.5, 0.4, 0.0, 1.5).unwrap();
+        let u = relay(&arm, [1, 1], [vec![], vec![0.7]], 5.0);
+        let e = first_velocity_zero(&arm, [0.0; 4], &u, &[Velocity::Phi2], DEFAULT_TOL)
+            .unwrap()
+            .unwrap();
+        assert!((e.t - 1.4).abs() < 1e-13, "{}", e.t);
+        assert!(e.x[3].abs() < 1e-12);
+        assert_eq!(e.which, Velocity::Phi2);
+    }
+}

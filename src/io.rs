@@ -1,0 +1,241 @@
+//! Files in and out: SI params files (TOML), JSON answers, atomic writes.
+
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use serde_json::{Value, json};
+use thiserror::Error;
+
+use crate::model::{ModelError, Scale, SiArm};
+use crate::modes::SwitchTimes;
+use crate::solve::{Answer, Candidate};
+
+/// The keys of a params file, with their meaning (all required, SI units).
+pub const PARAM_KEYS: [(&str, &str); 7] = [
+    (
+        "link1_length",
+        "L1, distance between the hinges O1 and O2, m",
+    ),
+    (
+        "com_distance",
+        "l, distance from O2 to the centre of mass of link 2 with load, m",
+    ),
+    ("mass2", "m, mass of link 2 with its load, kg"),
+    ("inertia1", "I1, inertia of link 1 about O1, kg·m²"),
+    (
+        "inertia2",
+        "I2, inertia of link 2 with load about O2, kg·m²",
+    ),
+    ("torque1_max", "M1⁰, shoulder torque limit, N·m"),
+    ("torque2_max", "M2⁰, elbow torque limit, N·m"),
+];
+
+/// A params file that cannot be used.
+#[derive(Debug, Error)]
+pub enum ParamsError {
+    /// The file cannot be read.
+    #[error("--params: cannot read `{path}`: {source}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// Not TOML.
+    #[error("--params: `{path}` is not valid TOML: {message}")]
+    Syntax {
+        /// The file.
+        path: PathBuf,
+        /// The parser's message.
+        message: String,
+    },
+    /// A required key is missing.
+    #[error("--params: `{path}` lacks the key `{key}` ({meaning})")]
+    Missing {
+        /// The file.
+        path: PathBuf,
+        /// The key.
+        key: &'static str,
+        /// What it means.
+        meaning: &'static str,
+    },
+    /// A key is not a number.
+    #[error("--params: `{path}`: key `{key}` must be a number, got {found}")]
+    NotANumber {
+        /// The file.
+        path: PathBuf,
+        /// The key.
+        key: String,
+        /// What was there.
+        found: String,
+    },
+    /// A key that is not one of [`PARAM_KEYS`].
+    #[error("--params: `{path}`: unknown key `{key}` (expected: {expected})")]
+    Unknown {
+        /// The file.
+        path: PathBuf,
+        /// The key.
+        key: String,
+        /// The keys allowed.
+        expected: String,
+    },
+    /// The values break a rule of the model.
+    #[error("--params: `{path}`: {source}")]
+    Model {
+        /// The file.
+        path: PathBuf,
+        /// The rule broken.
+        source: ModelError,
+    },
+}
+
+/// Parses the text of a params file (see [`PARAM_KEYS`]); `path` is for messages.
+///
+/// ```
+/// let text = "link1_length = 1.0\ncom_distance = 0.2\nmass2 = 10\ninertia1 = 3.3333333333333335\n\
+///             inertia2 = 3.3333333333333335\ntorque1_max = 2\ntorque2_max = 1\n";
+/// let si = regionmap::io::parse_params(text, "arm.toml".as_ref()).unwrap();
+/// assert_eq!(si.mass2, 10.0);
+/// ```
+pub fn parse_params(text: &str, path: &Path) -> Result<SiArm, ParamsError> {
+    let table: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| ParamsError::Syntax {
+            path: path.to_owned(),
+            message: e.message().to_owned(),
+        })?;
+    for key in table.keys() {
+        if !PARAM_KEYS.iter().any(|(k, _)| k == key) {
+            return Err(ParamsError::Unknown {
+                path: path.to_owned(),
+                key: key.clone(),
+                expected: PARAM_KEYS.map(|(k, _)| k).join(", "),
+            });
+        }
+    }
+    let get = |key: &'static str, meaning: &'static str| -> Result<f64, ParamsError> {
+        match table.get(key) {
+            None => Err(ParamsError::Missing {
+                path: path.to_owned(),
+                key,
+                meaning,
+            }),
+            Some(toml::Value::Float(v)) => Ok(*v),
+            Some(toml::Value::Integer(v)) => Ok(*v as f64),
+            Some(other) => Err(ParamsError::NotANumber {
+                path: path.to_owned(),
+                key: key.to_owned(),
+                found: other.to_string(),
+            }),
+        }
+    };
+    let v: Vec<f64> = PARAM_KEYS
+        .iter()
+        .map(|(k, m)| get(k, m))
+        .collect::<Result<_, _>>()?;
+    let si = SiArm {
+        link1_length: v[0],
+        com_distance: v[1],
+        mass2: v[2],
+        inertia1: v[3],
+        inertia2: v[4],
+        torque1_max: v[5],
+        torque2_max: v[6],
+    };
+    si.to_dimensionless().map_err(|source| ParamsError::Model {
+        path: path.to_owned(),
+        source,
+    })?;
+    Ok(si)
+}
+
+/// Reads and parses a params file.
+pub fn read_params(path: &Path) -> Result<SiArm, ParamsError> {
+    let text = fs::read_to_string(path).map_err(|source| ParamsError::Read {
+        path: path.to_owned(),
+        source,
+    })?;
+    parse_params(&text, path)
+}
+
+fn times_json(t: &SwitchTimes) -> Value {
+    json!({"t1": t.t1, "t2": t.t2, "t3": t.t3, "T": t.t_final})
+}
+
+fn candidate_json(c: &Candidate) -> Value {
+    let mut v = json!({
+        "one_switch_control": c.mode.kind.number(),
+        "alpha": c.mode.alpha,
+        "beta": c.mode.beta,
+    });
+    let obj = v.as_object_mut().expect("object");
+    match &c.outcome {
+        Ok(s) => {
+            obj.insert("status".into(), json!("ok"));
+            obj.insert("t1".into(), json!(s.times.t1));
+            obj.insert("t2".into(), json!(s.times.t2));
+            obj.insert("t3".into(), json!(s.times.t3));
+            obj.insert("T".into(), json!(s.times.t_final));
+            obj.insert("residual".into(), json!(s.residual));
+        }
+        Err(e) => {
+            obj.insert("status".into(), json!(e.status()));
+            obj.insert("reason".into(), json!(e.to_string()));
+        }
+    }
+    v
+}
+
+/// The JSON object of `regionmap solve --json`: `region`, `one_switch_control`, `alpha`,
+/// `beta`, `t1`, `t2`, `t3`, `T`, `residual`, `candidates`, and `seconds` when a scale
+/// is given. Without a solution: `status` and `candidates` only.
+pub fn answer_json(answer: &Answer, scale: Option<Scale>) -> Value {
+    let candidates: Vec<Value> = answer.candidates.iter().map(candidate_json).collect();
+    let Some(best) = answer.best() else {
+        return json!({"status": "no_solution", "candidates": candidates});
+    };
+    let t = best.times;
+    let mut v = json!({
+        "region": answer.region.to_string(),
+        "one_switch_control": best.mode.kind.number(),
+        "alpha": best.mode.alpha,
+        "beta": best.mode.beta,
+        "t1": t.t1,
+        "t2": t.t2,
+        "t3": t.t3,
+        "T": t.t_final,
+        "residual": best.residual,
+        "candidates": candidates,
+    });
+    if let Some(scale) = scale {
+        v.as_object_mut()
+            .expect("object")
+            .insert("seconds".into(), times_json(&t.scaled(scale.time)));
+    }
+    v
+}
+
+/// Writes `bytes` to `path` atomically: a temporary file beside it, flushed, then
+/// renamed over `path`. An interrupted run leaves no partial file under `path`.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_owned(),
+        _ => PathBuf::from("."),
+    };
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    let result = (|| {
+        let mut f = fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = fs::remove_file(&tmp);
+    }
+    result
+}

@@ -1,0 +1,806 @@
+//! Switching-time solvers for one target: the three-switch modes (3.1), system (3.2).
+//!
+//! The momentum law of NOTES (`K' = M1`, `K(0) = K(T) = 0`) fixes one unknown exactly:
+//! `t1 = T/2` in mode (3.1)(1) and `t3 − t2 = T/2` in mode (3.1)(2). Three unknowns
+//! remain for the four equations (3.2), of which one velocity condition is then implied.
+//! They are found by Levenberg–Marquardt on all four residuals, with the exact Jacobian
+//! from the variational equations, steps projected onto `0 ≤ t1 ≤ T`, `0 ≤ t2 ≤ t3 ≤ T`,
+//! and, should that fail from the linear guess, continuation in `l` from `l = 0` where
+//! the closed form of section 2 is exact.
+
+use std::fmt;
+
+use nalgebra::{Matrix3, Vector3};
+use thiserror::Error;
+
+use crate::integrate::{self, IntegrationError, Tolerance};
+use crate::linear;
+use crate::model::{Arm, Endpoints, State};
+use crate::modes::{Mode, OneSwitch, Region, SwitchTimes};
+
+/// Largest `max |residual of (3.2)|` of a converged solution.
+pub const RESIDUAL_TOL: f64 = 1e-10;
+
+/// Options of the switching-time solvers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolverOptions {
+    /// Integration tolerance.
+    pub tol: Tolerance,
+    /// Converged means `max |(3.2)| ≤ residual_tol`, checked by re-simulation at a
+    /// tolerance 100 times tighter.
+    pub residual_tol: f64,
+    /// Iteration limit of one Levenberg–Marquardt run.
+    pub max_iter: usize,
+    /// Try continuation in `l` when the direct solve fails.
+    pub continuation: bool,
+    /// Last resort when nothing else converged: a fixed grid of starting guesses around
+    /// the closed form (see [`multistart_guesses`]); the first converged solution is kept.
+    pub multistart: bool,
+}
+
+impl Default for SolverOptions {
+    fn default() -> Self {
+        Self {
+            tol: integrate::DEFAULT_TOL,
+            residual_tol: RESIDUAL_TOL,
+            max_iter: 60,
+            continuation: true,
+            multistart: true,
+        }
+    }
+}
+
+/// Why a mode has no reported solution.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SolveFailure {
+    /// The iteration ran into a constraint of (3.1) and could not lower the residual:
+    /// the target lies outside this mode's region.
+    #[error(
+        "no solution in this mode: the constraint {bound} is active at max |(3.2)| = {residual:.3e}"
+    )]
+    ConstraintActive {
+        /// The active constraint, e.g. `t3 ≤ T`.
+        bound: &'static str,
+        /// Residual where it stopped.
+        residual: f64,
+    },
+    /// No step lowers the residual and no constraint is active (a local minimum).
+    #[error("stalled at a local minimum, max |(3.2)| = {residual:.3e}")]
+    Stalled {
+        /// Residual where it stopped.
+        residual: f64,
+    },
+    /// The iteration limit was reached.
+    #[error("no convergence in {iterations} iterations, max |(3.2)| = {residual:.3e}")]
+    MaxIterations {
+        /// Iterations done.
+        iterations: usize,
+        /// Residual where it stopped.
+        residual: f64,
+    },
+    /// The integrator failed.
+    #[error("integration failed: {0}")]
+    Integration(#[from] IntegrationError),
+    /// Re-simulation at a tighter tolerance does not confirm the solution.
+    #[error("re-simulation at a tighter tolerance gives max |(3.2)| = {residual:.3e}")]
+    Verification {
+        /// The re-simulated residual.
+        residual: f64,
+    },
+}
+
+impl SolveFailure {
+    /// Short machine-readable name (the `status` field of JSON and CSV).
+    pub fn status(&self) -> &'static str {
+        match self {
+            SolveFailure::ConstraintActive { .. } => "constraint_active",
+            SolveFailure::Stalled { .. } => "stalled",
+            SolveFailure::MaxIterations { .. } => "max_iterations",
+            SolveFailure::Integration(_) => "integration_failed",
+            SolveFailure::Verification { .. } => "verification_failed",
+        }
+    }
+}
+
+/// A converged three-switch solution.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModeSolution {
+    /// The mode.
+    pub mode: Mode,
+    /// Its switching times and T (dimensionless).
+    pub times: SwitchTimes,
+    /// `max |(3.2)|` by re-simulation at the tighter tolerance.
+    pub residual: f64,
+    /// Levenberg–Marquardt iterations (all continuation steps included).
+    pub iterations: usize,
+}
+
+/// The unknowns `p` of a kind and the times they stand for.
+fn times_of(kind: OneSwitch, p: &Vector3<f64>) -> SwitchTimes {
+    match kind {
+        OneSwitch::M1 => SwitchTimes {
+            t1: 0.5 * p[2],
+            t2: p[0],
+            t3: p[1],
+            t_final: p[2],
+        },
+        OneSwitch::M2 => SwitchTimes {
+            t1: p[0],
+            t2: p[1],
+            t3: p[1] + 0.5 * p[2],
+            t_final: p[2],
+        },
+    }
+}
+
+fn unknowns_of(kind: OneSwitch, t: &SwitchTimes) -> Vector3<f64> {
+    match kind {
+        OneSwitch::M1 => Vector3::new(t.t2, t.t3, t.t_final),
+        OneSwitch::M2 => Vector3::new(t.t1, t.t2, t.t_final),
+    }
+}
+
+const T_MIN: f64 = 1e-9;
+
+/// Projects onto the constraints of (3.1); returns the active ones.
+fn project(kind: OneSwitch, p: &mut Vector3<f64>) -> Option<&'static str> {
+    let mut active = None;
+    if p[2] < T_MIN {
+        p[2] = T_MIN;
+        active = Some("T > 0");
+    }
+    let t = p[2];
+    match kind {
+        OneSwitch::M1 => {
+            if p[1] > t {
+                p[1] = t;
+                active = Some("t3 ≤ T");
+            }
+            if p[1] < 0.0 {
+                p[1] = 0.0;
+                active = Some("t3 ≥ 0");
+            }
+            if p[0] > p[1] {
+                p[0] = p[1];
+                active = Some("t2 ≤ t3");
+            }
+            if p[0] < 0.0 {
+                p[0] = 0.0;
+                active = Some("t2 ≥ 0");
+            }
+        }
+        OneSwitch::M2 => {
+            if p[0] > t {
+                p[0] = t;
+                active = Some("t1 ≤ T");
+            }
+            if p[0] < 0.0 {
+                p[0] = 0.0;
+                active = Some("t1 ≥ 0");
+            }
+            if p[1] > 0.5 * t {
+                p[1] = 0.5 * t;
+                active = Some("t3 ≤ T");
+            }
+            if p[1] < 0.0 {
+                p[1] = 0.0;
+                active = Some("t2 ≥ 0");
+            }
+        }
+    }
+    active
+}
+
+/// Which constraints hold with equality at `p` (up to round-off).
+fn on_bound(kind: OneSwitch, p: &Vector3<f64>) -> Option<&'static str> {
+    let eps = 1e-12 * p[2].abs().max(1.0);
+    let t = p[2];
+    match kind {
+        OneSwitch::M1 => {
+            if (t - p[1]).abs() <= eps {
+                Some("t3 ≤ T")
+            } else if p[0].abs() <= eps {
+                Some("t2 ≥ 0")
+            } else if (p[1] - p[0]).abs() <= eps {
+                Some("t2 ≤ t3")
+            } else {
+                None
+            }
+        }
+        OneSwitch::M2 => {
+            if (0.5 * t - p[1]).abs() <= eps {
+                Some("t3 ≤ T")
+            } else if p[1].abs() <= eps {
+                Some("t2 ≥ 0")
+            } else if p[0].abs() <= eps {
+                Some("t1 ≥ 0")
+            } else if (t - p[0]).abs() <= eps {
+                Some("t1 ≤ T")
+            } else {
+                None
+            }
+        }
+    }
+}
+
+struct Eval {
+    r: [f64; 4],
+    jac: [[f64; 3]; 4],
+}
+
+fn max_abs(r: &[f64; 4]) -> f64 {
+    r.iter().fold(0.0, |m, v| m.max(v.abs()))
+}
+
+fn sum_sq(r: &[f64; 4]) -> f64 {
+    r.iter().map(|v| v * v).sum()
+}
+
+fn residual_vec(x: &State, target: &State) -> [f64; 4] {
+    std::array::from_fn(|i| x[i] - target[i])
+}
+
+fn evaluate(
+    arm: &Arm,
+    x0: State,
+    target: &State,
+    mode: Mode,
+    p: &Vector3<f64>,
+    tol: Tolerance,
+) -> Result<Eval, IntegrationError> {
+    let t = times_of(mode.kind, p);
+    let u = mode.relay(arm, t).expect("projected times are feasible");
+    let s = integrate::sensitivity(arm, x0, &u, tol)?;
+    let r = residual_vec(&s.x_final, target);
+    // Columns: ∂x(T)/∂p_k, with the momentum law's t1 = T/2 or t3 = t2 + T/2 built in.
+    let col: [State; 3] = match mode.kind {
+        OneSwitch::M1 => {
+            let (d1, d2) = (&s.d_switch[0], &s.d_switch[1]);
+            [
+                d2[0],
+                d2[1],
+                std::array::from_fn(|i| s.d_final_time[i] + 0.5 * d1[0][i]),
+            ]
+        }
+        OneSwitch::M2 => {
+            let (d1, d2) = (&s.d_switch[0], &s.d_switch[1]);
+            [
+                d2[0],
+                std::array::from_fn(|i| d1[0][i] + d1[1][i]),
+                std::array::from_fn(|i| s.d_final_time[i] + 0.5 * d1[1][i]),
+            ]
+        }
+    };
+    let jac = std::array::from_fn(|i| [col[0][i], col[1][i], col[2][i]]);
+    Ok(Eval { r, jac })
+}
+
+/// Residual `max |(3.2)|` of mode `mode` with times `t`, simulated at `tol`.
+pub fn residual(
+    arm: &Arm,
+    e: &Endpoints,
+    mode: Mode,
+    t: SwitchTimes,
+    tol: Tolerance,
+) -> Result<f64, IntegrationError> {
+    let u = match mode.relay(arm, t) {
+        Ok(u) => u,
+        Err(_) => return Ok(f64::INFINITY),
+    };
+    let x = integrate::final_state(arm, e.x0(), &u, tol)?;
+    Ok(max_abs(&residual_vec(&x, &e.x_target())))
+}
+
+/// The tolerance of the verifying re-simulation.
+pub fn verification_tol(tol: Tolerance) -> Tolerance {
+    Tolerance {
+        rtol: (tol.rtol * 1e-2).max(1e-14),
+        atol: (tol.atol * 1e-2).max(1e-14),
+    }
+}
+
+/// Levenberg–Marquardt from `guess`; returns the (unverified) times and iterations.
+fn levenberg_marquardt(
+    arm: &Arm,
+    e: &Endpoints,
+    mode: Mode,
+    guess: SwitchTimes,
+    opts: &SolverOptions,
+) -> Result<(SwitchTimes, usize), SolveFailure> {
+    let x0 = e.x0();
+    let target = e.x_target();
+    let kind = mode.kind;
+    let mut p = unknowns_of(kind, &guess);
+    project(kind, &mut p);
+    let mut ev = evaluate(arm, x0, &target, mode, &p, opts.tol)?;
+    let mut cost = sum_sq(&ev.r);
+    let mut mu: Option<f64> = None;
+    let mut nu: f64 = 2.0;
+    // Iterate past the bound to the floor set by the integration error.
+    let aim = 1e-2 * opts.residual_tol;
+    // A crawl (cost not halved in 8 iterations) far from a root is a local minimum.
+    let mut cost_mark = cost;
+    for iter in 0..opts.max_iter {
+        let res = max_abs(&ev.r);
+        if res <= aim {
+            return Ok((times_of(kind, &p), iter));
+        }
+        if iter % 8 == 7 {
+            if cost > 0.5 * cost_mark && res > 1e3 * opts.residual_tol {
+                return stop(kind, &p, res, opts);
+            }
+            cost_mark = cost;
+        }
+        let j = nalgebra::Matrix4x3::from_fn(|r, c| ev.jac[r][c]);
+        let rv = nalgebra::Vector4::from_column_slice(&ev.r);
+        let jtj: Matrix3<f64> = j.transpose() * j;
+        let g: Vector3<f64> = j.transpose() * rv;
+        let scale = jtj.diagonal().max().max(1e-300);
+        // Stationary on an active bound (projected gradient ≈ 0): no root of this mode here.
+        if on_bound(kind, &p).is_some() && res > opts.residual_tol {
+            let eps = 1e-7 * (1.0 + p.norm()) / g.amax().max(1e-300);
+            let mut q = p - eps * g;
+            project(kind, &mut q);
+            if (q - p).norm() <= 1e-3 * eps * g.norm() {
+                return stop(kind, &p, res, opts);
+            }
+        }
+        let m = *mu.get_or_insert(1e-8 * scale);
+        let mut a = jtj;
+        for k in 0..3 {
+            a[(k, k)] += m.max(1e-15 * scale);
+        }
+        let step = match a.cholesky() {
+            Some(ch) => -ch.solve(&g),
+            None => {
+                mu = Some(m * nu.max(10.0));
+                nu *= 2.0;
+                continue;
+            }
+        };
+        let mut trial = p + step;
+        project(kind, &mut trial);
+        let moved = (trial - p).norm();
+        if moved <= 1e-15 * (1.0 + p.norm()) {
+            return stop(kind, &p, res, opts);
+        }
+        let ev_new = evaluate(arm, x0, &target, mode, &trial, opts.tol)?;
+        let cost_new = sum_sq(&ev_new.r);
+        let d = trial - p;
+        let predicted = -(2.0 * g.dot(&d) + (j * d).norm_squared());
+        let rho = if predicted > 0.0 {
+            (cost - cost_new) / predicted
+        } else {
+            -1.0
+        };
+        if cost_new < cost && rho > 0.0 {
+            p = trial;
+            ev = ev_new;
+            cost = cost_new;
+            mu = Some(m * (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3)));
+            nu = 2.0;
+        } else {
+            if m > 1e10 * scale {
+                return stop(kind, &p, res, opts);
+            }
+            mu = Some(m * nu);
+            nu *= 2.0;
+        }
+    }
+    let res = max_abs(&ev.r);
+    if res <= opts.residual_tol {
+        return Ok((times_of(kind, &p), opts.max_iter));
+    }
+    Err(SolveFailure::MaxIterations {
+        iterations: opts.max_iter,
+        residual: res,
+    })
+}
+
+/// No further progress: converged if the bound holds, else a named failure.
+fn stop(
+    kind: OneSwitch,
+    p: &Vector3<f64>,
+    res: f64,
+    opts: &SolverOptions,
+) -> Result<(SwitchTimes, usize), SolveFailure> {
+    if res <= opts.residual_tol {
+        return Ok((times_of(kind, p), 0));
+    }
+    Err(match on_bound(kind, p) {
+        Some(bound) => SolveFailure::ConstraintActive {
+            bound,
+            residual: res,
+        },
+        None => SolveFailure::Stalled { residual: res },
+    })
+}
+
+/// Solves one mode from `guess` (default: the closed form of section 2), verifies it by
+/// re-simulation, and falls back to continuation in `l` if enabled.
+///
+/// ```
+/// use regionmap::{model::{Arm, Endpoints}, modes::{Mode, OneSwitch}, solve};
+/// let e = Endpoints::from_origin([1.0, 2.0]);
+/// let s = solve::solve_mode(&Arm::paper(), &e, Mode::new(OneSwitch::M1, 0, 0), None,
+///                           &Default::default()).unwrap();
+/// assert!((s.times.t_final - 2.146970).abs() < 1e-6); // (4.4), NOTES
+/// assert!(s.residual <= 1e-10);
+/// ```
+pub fn solve_mode(
+    arm: &Arm,
+    e: &Endpoints,
+    mode: Mode,
+    guess: Option<SwitchTimes>,
+    opts: &SolverOptions,
+) -> Result<ModeSolution, SolveFailure> {
+    let d = e.displacement();
+    let guess = guess.unwrap_or_else(|| linear::mode_times(arm, d, mode));
+    let direct = levenberg_marquardt(arm, e, mode, guess, opts)
+        .and_then(|(t, it)| verify(arm, e, mode, t, it, opts));
+    let err = match direct {
+        Ok(s) => return Ok(s),
+        Err(err) => err,
+    };
+    if opts.continuation && arm.l() > 0.0 && linear::exact(arm, d, mode) {
+        let found =
+            continuation(arm, e, mode, opts).and_then(|(t, it)| verify(arm, e, mode, t, it, opts));
+        if found.is_ok() {
+            return found;
+        }
+    }
+    if opts.multistart {
+        if let Some(s) = multistart(arm, e, mode, opts) {
+            return Ok(s);
+        }
+    }
+    Err(err)
+}
+
+/// The fixed starting guesses of the multi-start fallback: `T` at 1, 0.8, 1.25 and 1.6
+/// times the closed-form `T*` (in this order), the switching times spread over `[0, T]`.
+pub fn multistart_guesses(arm: &Arm, e: &Endpoints, mode: Mode) -> Vec<SwitchTimes> {
+    let lin = linear::mode_times(arm, e.displacement(), mode);
+    let base = if lin.t_final > 0.0 { lin.t_final } else { 1.0 };
+    let mut out = Vec::with_capacity(60);
+    for ft in [1.0, 0.8, 1.25, 1.6] {
+        let t = base * ft;
+        for fa in [0.1, 0.3, 0.5, 0.7, 0.9] {
+            for fb in [0.1, 0.5, 0.9] {
+                out.push(match mode.kind {
+                    OneSwitch::M1 => {
+                        let t2 = fa * t;
+                        SwitchTimes {
+                            t1: 0.5 * t,
+                            t2,
+                            t3: t2 + fb * (t - t2),
+                            t_final: t,
+                        }
+                    }
+                    OneSwitch::M2 => SwitchTimes {
+                        t1: fa * t,
+                        t2: 0.5 * fb * t,
+                        t3: 0.5 * fb * t + 0.5 * t,
+                        t_final: t,
+                    },
+                });
+            }
+        }
+    }
+    out
+}
+
+fn multistart(arm: &Arm, e: &Endpoints, mode: Mode, opts: &SolverOptions) -> Option<ModeSolution> {
+    multistart_any(arm, e, &[mode], opts).map(|(_, s)| s)
+}
+
+/// Multi-start over several modes at once: guess by guess (nearest the closed form
+/// first), every mode in turn; the first converged solution ends the search.
+fn multistart_any(
+    arm: &Arm,
+    e: &Endpoints,
+    modes: &[Mode],
+    opts: &SolverOptions,
+) -> Option<(usize, ModeSolution)> {
+    let short = SolverOptions {
+        max_iter: opts.max_iter.min(20),
+        ..*opts
+    };
+    let guesses: Vec<Vec<SwitchTimes>> = modes
+        .iter()
+        .map(|&m| multistart_guesses(arm, e, m))
+        .collect();
+    #[allow(clippy::needless_range_loop)] // k walks all modes' guess lists in step
+    for k in 0..guesses.first().map_or(0, Vec::len) {
+        for (i, &mode) in modes.iter().enumerate() {
+            let found = levenberg_marquardt(arm, e, mode, guesses[i][k], &short)
+                .and_then(|(t, it)| verify(arm, e, mode, t, it, opts));
+            if let Ok(s) = found {
+                return Some((i, s));
+            }
+        }
+    }
+    None
+}
+
+fn verify(
+    arm: &Arm,
+    e: &Endpoints,
+    mode: Mode,
+    times: SwitchTimes,
+    iterations: usize,
+    opts: &SolverOptions,
+) -> Result<ModeSolution, SolveFailure> {
+    let residual = residual(arm, e, mode, times, verification_tol(opts.tol))?;
+    if residual <= opts.residual_tol {
+        Ok(ModeSolution {
+            mode,
+            times,
+            residual,
+            iterations,
+        })
+    } else {
+        Err(SolveFailure::Verification { residual })
+    }
+}
+
+/// Continuation in `l` from 0 (exact closed form) to the arm's `l`, with step halving.
+fn continuation(
+    arm: &Arm,
+    e: &Endpoints,
+    mode: Mode,
+    opts: &SolverOptions,
+) -> Result<(SwitchTimes, usize), SolveFailure> {
+    let d = e.displacement();
+    let l_end = arm.l();
+    let mut l = 0.0;
+    let mut times = linear::mode_times(arm, d, mode);
+    let mut step = 0.25 * l_end;
+    let mut iterations = 0;
+    let inner = SolverOptions {
+        continuation: false,
+        multistart: false,
+        ..*opts
+    };
+    while l < l_end {
+        let l_next = (l + step).min(l_end);
+        let a = arm.with_l(l_next).expect("smaller l keeps the arm valid");
+        match levenberg_marquardt(&a, e, mode, times, &inner) {
+            Ok((t, it)) => {
+                times = t;
+                iterations += it;
+                l = l_next;
+                step *= 1.5;
+            }
+            // The mode's region has left the target behind: no use in smaller steps.
+            Err(err @ SolveFailure::ConstraintActive { .. }) => return Err(err),
+            Err(err) => {
+                step *= 0.5;
+                if step < l_end / 64.0 {
+                    return Err(err);
+                }
+            }
+        }
+    }
+    Ok((times, iterations))
+}
+
+/// The outcome of one mode tried for a target.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Candidate {
+    /// The mode.
+    pub mode: Mode,
+    /// Its solution, or why there is none.
+    pub outcome: Result<ModeSolution, SolveFailure>,
+}
+
+/// The answer for one target: the region, every mode tried, and the fastest solution.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Answer {
+    /// The region the target was classified into.
+    pub region: Region,
+    /// Every mode tried, in order.
+    pub candidates: Vec<Candidate>,
+    /// Index into `candidates` of the fastest converged solution.
+    pub best: Option<usize>,
+    /// True when the region's kind had no solution and the other kind was used.
+    pub fell_back: bool,
+}
+
+impl Answer {
+    /// The fastest converged solution.
+    pub fn best(&self) -> Option<&ModeSolution> {
+        self.best
+            .and_then(|i| self.candidates[i].outcome.as_ref().ok())
+    }
+
+    /// The fastest converged solution of the other β of the same kind and α (the
+    /// alternative).
+    pub fn alternative(&self) -> Option<&ModeSolution> {
+        let best = self.best()?;
+        self.candidates
+            .iter()
+            .filter_map(|c| c.outcome.as_ref().ok())
+            .find(|s| {
+                s.mode.kind == best.mode.kind
+                    && s.mode.alpha == best.mode.alpha
+                    && s.mode.beta != best.mode.beta
+            })
+    }
+}
+
+impl fmt::Display for Candidate {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match &self.outcome {
+            Ok(s) => write!(
+                f,
+                "{}: t1 = {:.9}, t2 = {:.9}, t3 = {:.9}, T = {:.9}, residual {:.1e}",
+                self.mode, s.times.t1, s.times.t2, s.times.t3, s.times.t_final, s.residual
+            ),
+            Err(err) => write!(f, "{}: {} ({})", self.mode, err.status(), err),
+        }
+    }
+}
+
+/// Solves a target in the region `region`: both β of the region's kind, the faster
+/// kept; if neither converges, all four modes of the other kind.
+pub fn solve_in_region(
+    arm: &Arm,
+    e: &Endpoints,
+    region: Region,
+    opts: &SolverOptions,
+    guess: impl Fn(Mode) -> Option<SwitchTimes>,
+) -> Answer {
+    let mut candidates: Vec<Candidate> = Vec::new();
+    if region == Region::Start {
+        let mode = Mode::new(OneSwitch::M1, 0, 0);
+        candidates.push(Candidate {
+            mode,
+            outcome: Ok(ModeSolution {
+                mode,
+                times: SwitchTimes::default(),
+                residual: 0.0,
+                iterations: 0,
+            }),
+        });
+        return Answer {
+            region,
+            candidates,
+            best: Some(0),
+            fell_back: false,
+        };
+    }
+    // Cheapest first: direct solves; continuation in l only for a kind none of whose
+    // modes converged directly; multi-start only when nothing converged at all.
+    let direct = SolverOptions {
+        continuation: false,
+        multistart: false,
+        ..*opts
+    };
+    let continued = SolverOptions {
+        multistart: false,
+        ..*opts
+    };
+    let run = |modes: &[Mode], out: &mut Vec<Candidate>| {
+        let start = out.len();
+        for &mode in modes {
+            out.push(Candidate {
+                mode,
+                outcome: solve_mode(arm, e, mode, guess(mode), &direct),
+            });
+        }
+        if opts.continuation && out[start..].iter().all(|c| c.outcome.is_err()) {
+            for c in &mut out[start..] {
+                if let Ok(s) = solve_mode(arm, e, c.mode, guess(c.mode), &continued) {
+                    c.outcome = Ok(s);
+                }
+            }
+        }
+    };
+    let first = region.modes();
+    run(&first, &mut candidates);
+    let mut fell_back = false;
+    if candidates.iter().all(|c| c.outcome.is_err()) {
+        let kind = region.kind().expect("not the start").other();
+        let others: Vec<Mode> = Mode::all().into_iter().filter(|m| m.kind == kind).collect();
+        run(&others, &mut candidates);
+        fell_back = true;
+    }
+    if opts.multistart && candidates.iter().all(|c| c.outcome.is_err()) {
+        let modes: Vec<Mode> = candidates.iter().map(|c| c.mode).collect();
+        if let Some((i, s)) = multistart_any(arm, e, &modes, opts) {
+            candidates[i].outcome = Ok(s);
+            fell_back = i >= first.len();
+        }
+    }
+    let best = fastest(&candidates);
+    Answer {
+        region,
+        candidates,
+        best,
+        fell_back: fell_back && best.is_some(),
+    }
+}
+
+fn fastest(candidates: &[Candidate]) -> Option<usize> {
+    candidates
+        .iter()
+        .enumerate()
+        .filter_map(|(i, c)| c.outcome.as_ref().ok().map(|s| (i, s.times.t_final)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(i, _)| i)
+}
+
+/// Solves a target, classified by the closed-form region of section 2 (erratum 2).
+///
+/// ```
+/// use regionmap::{model::{Arm, Endpoints}, solve};
+/// let a = solve::solve(&Arm::paper(), &Endpoints::from_origin([1.0, 2.0]), &Default::default());
+/// let best = a.best().unwrap();
+/// assert_eq!(a.region.to_string(), "Phi1^(0)");
+/// assert!((best.times.t1 - 1.073485).abs() < 1e-6);
+/// ```
+pub fn solve(arm: &Arm, e: &Endpoints, opts: &SolverOptions) -> Answer {
+    let region = linear::region(arm, e.displacement());
+    solve_in_region(arm, e, region, opts, |_| None)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn jacobian_of_reduced_unknowns_matches_finite_differences() {
+        let arm = Arm::new(0.3, 0.6, 0.5, 1.4).unwrap();
+        let e = Endpoints {
+            start: [0.2, -0.3],
+            target: [1.1, 0.9],
+        };
+        for mode in Mode::all() {
+            let p = Vector3::new(0.4, 0.7, 1.9);
+            let ev = evaluate(
+                &arm,
+                e.x0(),
+                &e.x_target(),
+                mode,
+                &p,
+                Tolerance::uniform(1e-13),
+            )
+            .unwrap();
+            for k in 0..3 {
+                let h = 1e-6;
+                let (mut pp, mut pm) = (p, p);
+                pp[k] += h;
+                pm[k] -= h;
+                let rp = evaluate(
+                    &arm,
+                    e.x0(),
+                    &e.x_target(),
+                    mode,
+                    &pp,
+                    Tolerance::uniform(1e-13),
+                )
+                .unwrap()
+                .r;
+                let rm = evaluate(
+                    &arm,
+                    e.x0(),
+                    &e.x_target(),
+                    mode,
+                    &pm,
+                    Tolerance::uniform(1e-13),
+                )
+                .unwrap()
+                .r;
+                for i in 0..4 {
+                    let fd = (rp[i] - rm[i]) / (2.0 * h);
+                    assert!(
+                        (fd - ev.jac[i][k]).abs() < 1e-6,
+                        "{mode} k{k} i{i}: {fd} vs {}",
+                        ev.jac[i][k]
+                    );
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,229 @@
+//! The binary, run as a user runs it: JSON output, exit codes, messages.
+
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_regionmap"))
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+fn json(out: &Output) -> Value {
+    serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("not JSON ({e}): {}", String::from_utf8_lossy(&out.stdout)))
+}
+
+fn data(name: &str) -> String {
+    format!("{}/tests/data/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn solve_json_reproduces_4_4() {
+    let out = run(&["solve", "--target", "1,2", "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = json(&out);
+    let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+    assert_eq!(
+        keys,
+        [
+            "region",
+            "one_switch_control",
+            "alpha",
+            "beta",
+            "t1",
+            "t2",
+            "t3",
+            "T",
+            "residual",
+            "candidates"
+        ]
+    );
+    assert_eq!(v["region"], "Phi1^(0)");
+    assert_eq!(v["one_switch_control"], 1);
+    assert_eq!(
+        (v["alpha"].as_u64(), v["beta"].as_u64()),
+        (Some(0), Some(0))
+    );
+    // NOTES reference values of (4.4).
+    for (k, r) in [
+        ("t1", 1.073485),
+        ("t2", 0.957242),
+        ("t3", 1.941107),
+        ("T", 2.146970),
+    ] {
+        let x = v[k].as_f64().unwrap();
+        assert!((x - r).abs() < 5e-7, "{k} = {x}, NOTES {r}");
+    }
+    assert!(v["residual"].as_f64().unwrap() <= 1e-10);
+    let cands = v["candidates"].as_array().unwrap();
+    let alt = cands
+        .iter()
+        .find(|c| c["beta"] == 1 && c["one_switch_control"] == 1 && c["alpha"] == 0)
+        .expect("beta = 1 candidate");
+    assert_eq!(alt["status"], "ok");
+    assert!(alt["T"].as_f64().unwrap() > v["T"].as_f64().unwrap());
+    assert!(v.get("seconds").is_none());
+}
+
+#[test]
+fn params_give_consistently_scaled_seconds() {
+    let p = data("paper-4.1.toml");
+    let out = run(&["solve", "--target", "1,2", "--json", "--params", &p]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = json(&out);
+    // NOTES, erratum 1: t[s] = t' · sqrt(m L1² / M2⁰) = t' · √10, so T = 6.789 s, not 4.802 s.
+    let t = v["seconds"]["T"].as_f64().unwrap();
+    assert!((t - 2.146970 * 10f64.sqrt()).abs() < 2e-6, "{t}");
+    assert!((t - 6.789).abs() < 5e-4);
+    let t1 = v["seconds"]["t1"].as_f64().unwrap();
+    assert!((t1 - 1.073485 * 10f64.sqrt()).abs() < 2e-6);
+}
+
+#[test]
+fn equal_torques_and_a_rotated_start_solve() {
+    for args in [
+        vec![
+            "solve",
+            "--target",
+            "1,2",
+            "--from",
+            "0,0.5",
+            "--json",
+            "--params",
+            &data("equal-torques.toml"),
+        ],
+        vec![
+            "solve", "--target", "1,2", "--from", "0,0.5", "--json", "--m1-max", "1",
+        ],
+        vec![
+            "solve", "--target", "0,2", "--json", "--m1-max", "1", "--l", "0",
+        ],
+    ] {
+        let out = run(&args);
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v = json(&out);
+        let r = v["residual"].as_f64().unwrap();
+        assert!(r <= 1e-10, "{args:?}: residual {r}");
+        for k in ["t1", "t2", "t3", "T"] {
+            assert!(v[k].as_f64().unwrap().is_finite());
+        }
+    }
+}
+
+#[test]
+fn bad_input_exits_2_naming_the_parameter() {
+    let bad_toml = std::env::temp_dir().join(format!("regionmap-bad-{}.toml", std::process::id()));
+    std::fs::write(&bad_toml, "link1_length = 1.0\nmass2 = 10\n").unwrap();
+    let small_i2 = std::env::temp_dir().join(format!("regionmap-i2-{}.toml", std::process::id()));
+    std::fs::write(
+        &small_i2,
+        std::fs::read_to_string(data("paper-4.1.toml"))
+            .unwrap()
+            .replace("inertia2 = 3.3333333333333335", "inertia2 = 0.3"),
+    )
+    .unwrap();
+    let bad = bad_toml.to_str().unwrap();
+    let small = small_i2.to_str().unwrap();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["--target", "nan,2"], "--target"),
+        (vec!["--target", "1,inf"], "--target"),
+        (vec!["--target", "1"], "--target"),
+        (vec!["--target", "1;2"], "--target"),
+        (vec!["--target", "x,2"], "--target"),
+        (vec!["--target", "1,2", "--l", "NaN"], "--l"),
+        (vec!["--target", "1,2", "--i2", "inf"], "--i2"),
+        (vec!["--target", "1,2", "--i1", "-0.5"], "--i1"),
+        (vec!["--target", "1,2", "--i2", "-1"], "--i2"),
+        (vec!["--target", "1,2", "--m1-max", "0"], "--m1-max"),
+        (vec!["--target", "1,2", "--from", "0,nan"], "--from"),
+        (vec!["--target", "1,2", "--l", "2"], "(I1 + 1)·I2 > l²"),
+        (vec!["--target", "1,2", "--tol", "0"], "--tol"),
+        (
+            vec!["--target", "1,2", "--params", "/nonexistent/arm.toml"],
+            "--params",
+        ),
+        (vec!["--target", "1,2", "--params", bad], "com_distance"),
+        (vec!["--target", "1,2", "--params", small], "inertia2"),
+    ];
+    for (args, name) in cases {
+        let mut full = vec!["solve"];
+        full.extend(&args);
+        let out = run(&full);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains(name),
+            "{args:?}: message does not name {name}: {err}"
+        );
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+    let _ = std::fs::remove_file(bad_toml);
+    let _ = std::fs::remove_file(small_i2);
+}
+
+#[test]
+fn a_zero_torque_in_params_exits_2() {
+    let f = std::env::temp_dir().join(format!("regionmap-zero-{}.toml", std::process::id()));
+    std::fs::write(
+        &f,
+        std::fs::read_to_string(data("paper-4.1.toml"))
+            .unwrap()
+            .replace("torque2_max = 1.0", "torque2_max = 0"),
+    )
+    .unwrap();
+    let out = run(&["solve", "--target", "1,2", "--params", f.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(err.contains("torque2_max"), "{err}");
+    let _ = std::fs::remove_file(f);
+}
+
+#[test]
+fn text_output_names_the_region_and_the_times() {
+    let out = run(&["solve", "--target", "1,2"]);
+    assert!(out.status.success());
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert!(s.contains("Phi1^(0)") && s.contains("T = 2.146970"), "{s}");
+}
+
+#[test]
+fn no_solution_exits_1_with_status_and_candidates() {
+    // With no iterations allowed nothing can converge at l > 0 (the closed-form guess is
+    // exact only at l = 0).
+    let out = run(&["solve", "--target", "1,2", "--json", "--max-iter", "0"]);
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = json(&out);
+    let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+    assert_eq!(keys, ["status", "candidates"]);
+    assert_eq!(v["status"], "no_solution");
+    let cands = v["candidates"].as_array().unwrap();
+    assert_eq!(
+        cands.len(),
+        6,
+        "both beta of kind 1, then all four of kind 2"
+    );
+    for c in cands {
+        assert_eq!(c["status"], "max_iterations");
+        assert!(c.get("T").is_none());
+    }
+}

@@ -1,0 +1,63 @@
+//! Shared test models: each returns a problem together with its independent reference.
+#![allow(dead_code)]
+
+use regionmap::model::{Arm, Endpoints};
+use regionmap::modes::{Mode, OneSwitch, SwitchTimes};
+
+/// Deterministic pseudo-random numbers (SplitMix64), so that failures reproduce.
+pub struct Rng(u64);
+
+impl Rng {
+    pub fn new(seed: u64) -> Self {
+        Self(seed)
+    }
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [a, b).
+    pub fn uniform(&mut self, a: f64, b: f64) -> f64 {
+        let u = (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+        a + (b - a) * u
+    }
+}
+
+/// The paper's example (4.2)–(4.4) with the reference values of NOTES (independent
+/// implementation, residuals below 1e-12): mode (3.1)(1), α = β = 0.
+pub fn paper_example() -> (Arm, Endpoints, Mode, SwitchTimes) {
+    (
+        Arm::paper(),
+        Endpoints::from_origin([1.0, 2.0]),
+        Mode::new(OneSwitch::M1, 0, 0),
+        SwitchTimes {
+            t1: 1.073485,
+            t2: 0.957242,
+            t3: 1.941107,
+            t_final: 2.146970,
+        },
+    )
+}
+
+/// (4.5): l = 0, target (1, 2): t1 = 1, t2 = 5/6, t3 = 11/6, T = 2 exactly (NOTES).
+pub fn linear_example() -> (Arm, Endpoints, Mode, SwitchTimes) {
+    (
+        Arm::new(1.0 / 3.0, 1.0 / 3.0, 0.0, 2.0).unwrap(),
+        Endpoints::from_origin([1.0, 2.0]),
+        Mode::new(OneSwitch::M1, 0, 0),
+        SwitchTimes {
+            t1: 1.0,
+            t2: 5.0 / 6.0,
+            t3: 11.0 / 6.0,
+            t_final: 2.0,
+        },
+    )
+}
+
+pub fn max_time_diff(a: &SwitchTimes, b: &SwitchTimes) -> f64 {
+    [a.t1 - b.t1, a.t2 - b.t2, a.t3 - b.t3, a.t_final - b.t_final]
+        .iter()
+        .fold(0.0, |m, v| m.max(v.abs()))
+}
