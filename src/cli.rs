@@ -1,14 +1,19 @@
 //! Command-line parsing and dispatch. Exit status: 0 done, 1 no solution, 2 bad input.
 
-use std::path::PathBuf;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
+use crate::boundary::{self, BranchEnd, TraceOptions};
 use crate::integrate::Tolerance;
 use crate::io;
+use crate::map::{self, RegionMap, Sweep, SweepOptions};
 use crate::model::{Arm, Endpoints, ModelError, Scale};
 use crate::modes::OneSwitch;
+use crate::plot;
 use crate::solve::{self, Answer, SolverOptions};
 
 /// Exit status for bad input.
@@ -17,12 +22,24 @@ pub const EXIT_USAGE: u8 = 2;
 pub const EXIT_NO_SOLUTION: u8 = 1;
 
 /// Minimum-time relay controls of a planar two-link manipulator.
+///
+/// Without a subcommand: trace Φ0(l) and Φ0(0), classify and solve a grid of targets,
+/// and draw the region map (the paper's Fig. 2) with its CSV files.
 #[derive(Debug, Parser)]
-#[command(name = "regionmap", version, about, long_about = None)]
+#[command(
+    name = "regionmap",
+    version,
+    about,
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true
+)]
 pub struct Cli {
-    /// What to do.
+    /// What to do (default: the region map).
     #[command(subcommand)]
-    pub command: Command,
+    pub command: Option<Command>,
+    /// The region map's options.
+    #[command(flatten)]
+    pub map: MapArgs,
 }
 
 /// Subcommands.
@@ -30,6 +47,75 @@ pub struct Cli {
 pub enum Command {
     /// Solve one target: switching times t1, t2, t3 and T of the best three-switch mode.
     Solve(SolveArgs),
+    /// Trace the boundary Φ0(l) only (semi-inverse method) and write its CSV.
+    Boundary(BoundaryArgs),
+    /// Classify and solve a grid of targets and write its CSV.
+    Sweep(SweepArgs),
+}
+
+/// The box and the grid.
+#[derive(Debug, Args, Clone)]
+pub struct GridArgs {
+    /// Points per axis of the grid over Φ (2 to 2001).
+    #[arg(long, default_value_t = 101)]
+    pub grid: usize,
+    /// Half-width E of the box Φ = [−E, E]² of absolute target angles, rad.
+    #[arg(long, default_value_t = 2.0 * std::f64::consts::PI, allow_hyphen_values = true)]
+    pub extent: f64,
+    /// No progress bar (it is also hidden when stderr is not a terminal).
+    #[arg(long)]
+    pub no_progress: bool,
+}
+
+/// `regionmap --out FIG` (no subcommand): the paper's Fig. 2 for any arm.
+#[derive(Debug, Args, Clone)]
+pub struct MapArgs {
+    /// The figure, .svg or .png.
+    #[arg(long, value_name = "FIG.svg|FIG.png", required = true)]
+    pub out: Option<PathBuf>,
+    /// Grid CSV (default: beside the figure, FIG.csv).
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// Boundary CSV (default: beside the figure, FIG-boundary.csv).
+    #[arg(long, value_name = "FILE")]
+    pub boundary_csv: Option<PathBuf>,
+    /// The grid.
+    #[command(flatten)]
+    pub grid: GridArgs,
+    /// The arm and the start.
+    #[command(flatten)]
+    pub model: ModelArgs,
+}
+
+/// `regionmap boundary`.
+#[derive(Debug, Args)]
+pub struct BoundaryArgs {
+    /// Boundary CSV to write.
+    #[arg(long, value_name = "FILE")]
+    pub csv: PathBuf,
+    /// Half-width E of the box Φ = [−E, E]², rad.
+    #[arg(long, default_value_t = 2.0 * std::f64::consts::PI, allow_hyphen_values = true)]
+    pub extent: f64,
+    /// Accepted for symmetry with `sweep` (tracing shows no progress bar).
+    #[arg(long)]
+    pub no_progress: bool,
+    /// The arm and the start.
+    #[command(flatten)]
+    pub model: ModelArgs,
+}
+
+/// `regionmap sweep`.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// Grid CSV to write.
+    #[arg(long, value_name = "FILE")]
+    pub csv: PathBuf,
+    /// The grid.
+    #[command(flatten)]
+    pub grid: GridArgs,
+    /// The arm and the start.
+    #[command(flatten)]
+    pub model: ModelArgs,
 }
 
 /// The arm and the start, shared by every subcommand.
@@ -194,7 +280,7 @@ fn describe(answer: &Answer, arm: &Arm, e: &Endpoints, scale: Option<Scale>) -> 
         Some(OneSwitch::M2) => "mode (3.1)(2): M2 switches once, M1 twice",
         None => "nothing to do",
     };
-    let _ = writeln!(s, "region {}: {kind}", answer.region);
+    let _ = writeln!(s, "region {} (by the traced Φ0(l)): {kind}", answer.region);
     if answer.fell_back {
         let _ = writeln!(
             s,
@@ -239,7 +325,22 @@ fn run_solve(a: &SolveArgs) -> Result<u8, CliError> {
         max_iter: a.max_iter,
         ..SolverOptions::default()
     };
-    let answer = solve::solve(&arm, &e, &opts);
+    // Classify by Φ0(l), traced over a box just large enough for start and target.
+    let reach = e
+        .start
+        .iter()
+        .chain(&e.target)
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    let topts = trace_options(1.05 * reach + 0.1, tol);
+    let answer = match RegionMap::trace(&arm, e.start, &topts) {
+        Ok(map) => map::solve_target(&map, e.target, SweepOptions::default().on_tol, &opts),
+        Err(err) => {
+            eprintln!(
+                "note: region map unavailable ({err}); using the closed-form regions of section 2"
+            );
+            solve::solve(&arm, &e, &opts)
+        }
+    };
     if a.json {
         let v = io::answer_json(&answer, scale);
         println!("{}", serde_json::to_string_pretty(&v).expect("JSON"));
@@ -256,8 +357,241 @@ fn run_solve(a: &SolveArgs) -> Result<u8, CliError> {
 /// Runs a parsed command line; returns the exit status.
 pub fn run(cli: Cli) -> Result<u8, CliError> {
     match &cli.command {
-        Command::Solve(a) => run_solve(a),
+        Some(Command::Solve(a)) => run_solve(a),
+        Some(Command::Boundary(a)) => run_boundary(a),
+        Some(Command::Sweep(a)) => run_sweep(a),
+        None => run_map(&cli.map),
     }
+}
+
+fn check_extent(extent: f64) -> Result<(), CliError> {
+    if extent.is_finite() && extent > 0.0 {
+        Ok(())
+    } else {
+        Err(CliError::usage(format!(
+            "--extent = {extent}: must be finite and positive"
+        )))
+    }
+}
+
+fn check_grid(grid: &GridArgs) -> Result<(), CliError> {
+    if !(2..=2001).contains(&grid.grid) {
+        return Err(CliError::usage(format!(
+            "--grid = {}: must be between 2 and 2001",
+            grid.grid
+        )));
+    }
+    check_extent(grid.extent)
+}
+
+/// An output file must be in an existing folder.
+fn check_output(flag: &str, path: &Path) -> Result<(), CliError> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        return Err(CliError::usage(format!(
+            "{flag} {}: the folder {} does not exist",
+            path.display(),
+            dir.display()
+        )));
+    }
+    if path.is_dir() {
+        return Err(CliError::usage(format!(
+            "{flag} {}: is a folder, not a file",
+            path.display()
+        )));
+    }
+    Ok(())
+}
+
+fn check_start(start: [f64; 2], extent: f64) -> Result<(), CliError> {
+    if start[0].abs() < extent && start[1].abs() < extent {
+        Ok(())
+    } else {
+        Err(CliError::usage(format!(
+            "--from {},{}: must lie strictly inside the box [−{extent}, {extent}]² (--extent)",
+            start[0], start[1]
+        )))
+    }
+}
+
+fn write(flag: &str, path: &Path, bytes: &[u8]) -> Result<(), CliError> {
+    io::write_atomic(path, bytes).map_err(|e| CliError {
+        code: EXIT_NO_SOLUTION,
+        message: format!("{flag} {}: cannot write: {e}", path.display()),
+    })
+}
+
+fn trace_options(extent: f64, tol: Tolerance) -> TraceOptions {
+    TraceOptions {
+        extent,
+        tol,
+        ..TraceOptions::default()
+    }
+}
+
+fn build_map(arm: &Arm, start: [f64; 2], opts: &TraceOptions) -> Result<RegionMap, CliError> {
+    RegionMap::trace(arm, start, opts).map_err(|e| CliError {
+        code: EXIT_NO_SOLUTION,
+        message: format!("region map: {e}"),
+    })
+}
+
+fn progress_bar(len: u64, hidden: bool) -> ProgressBar {
+    if hidden || !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr());
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} targets ({eta} left)",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    bar
+}
+
+fn run_sweep_on(map: &RegionMap, grid: &GridArgs, tol: Tolerance) -> Sweep {
+    let opts = SweepOptions {
+        grid: grid.grid,
+        solver: SolverOptions {
+            tol,
+            multistart: false,
+            ..SolverOptions::default()
+        },
+        ..SweepOptions::default()
+    };
+    let bar = progress_bar((grid.grid * grid.grid) as u64, grid.no_progress);
+    let sweep = map::sweep(map, &opts, &|| bar.inc(1));
+    bar.finish_and_clear();
+    sweep
+}
+
+fn summary(sweep: &Sweep) -> String {
+    let mut counts: std::collections::BTreeMap<&str, usize> = std::collections::BTreeMap::new();
+    for p in &sweep.points {
+        *counts.entry(p.status()).or_default() += 1;
+    }
+    let total = sweep.points.len();
+    let ok = counts.get("ok").copied().unwrap_or(0);
+    let mut s = format!(
+        "{}×{} grid: {ok} of {total} targets solved ({:.2} %)",
+        sweep.n,
+        sweep.n,
+        100.0 * ok as f64 / total as f64
+    );
+    for (k, v) in counts.iter().filter(|(k, _)| **k != "ok") {
+        s.push_str(&format!(", {k}: {v}"));
+    }
+    s
+}
+
+fn run_boundary(a: &BoundaryArgs) -> Result<u8, CliError> {
+    let (arm, _, tol) = resolve_model(&a.model)?;
+    check_extent(a.extent)?;
+    check_output("--csv", &a.csv)?;
+    check_start(a.model.from, a.extent)?;
+    let b = boundary::trace(&arm, a.model.from, &trace_options(a.extent, tol));
+    write("--csv", &a.csv, &io::boundary_csv(&b))?;
+    for br in &b.branches {
+        let end = match &br.end {
+            BranchEnd::Edge => "reaches the edge".to_string(),
+            BranchEnd::Failed { reason, .. } => format!("stops early: {reason}"),
+        };
+        eprintln!(
+            "Phi0^({},{}): {} points, {end}",
+            br.mode.alpha,
+            br.mode.beta,
+            br.points.len()
+        );
+    }
+    eprintln!("wrote {}", a.csv.display());
+    Ok(0)
+}
+
+fn run_sweep(a: &SweepArgs) -> Result<u8, CliError> {
+    let (arm, _, tol) = resolve_model(&a.model)?;
+    check_grid(&a.grid)?;
+    check_output("--csv", &a.csv)?;
+    check_start(a.model.from, a.grid.extent)?;
+    let map = build_map(&arm, a.model.from, &trace_options(a.grid.extent, tol))?;
+    let sweep = run_sweep_on(&map, &a.grid, tol);
+    write("--csv", &a.csv, &io::grid_csv(&sweep))?;
+    eprintln!("{}", summary(&sweep));
+    eprintln!("wrote {}", a.csv.display());
+    Ok(0)
+}
+
+/// `FIG.svg` → `FIG.csv` and `FIG-boundary.csv`.
+fn beside(out: &Path, suffix: &str) -> PathBuf {
+    let stem = out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    out.with_file_name(format!("{stem}{suffix}"))
+}
+
+fn run_map(a: &MapArgs) -> Result<u8, CliError> {
+    let clock = std::time::Instant::now();
+    let out = a.out.clone().expect("required by clap");
+    let format =
+        plot::Format::from_path(&out).map_err(|e| CliError::usage(format!("--out {e}")))?;
+    let (arm, _, tol) = resolve_model(&a.model)?;
+    check_grid(&a.grid)?;
+    let csv_path = a.csv.clone().unwrap_or_else(|| beside(&out, ".csv"));
+    let bcsv_path = a
+        .boundary_csv
+        .clone()
+        .unwrap_or_else(|| beside(&out, "-boundary.csv"));
+    check_output("--out", &out)?;
+    check_output("--csv", &csv_path)?;
+    check_output("--boundary-csv", &bcsv_path)?;
+    check_start(a.model.from, a.grid.extent)?;
+    let topts = trace_options(a.grid.extent, tol);
+    let linear_arm = arm.with_l(0.0).expect("l = 0 keeps the arm valid");
+    let (map, linear) = rayon::join(
+        || build_map(&arm, a.model.from, &topts),
+        || (arm.l() > 0.0).then(|| build_map(&linear_arm, a.model.from, &topts)),
+    );
+    let map = map?;
+    let linear = linear.transpose()?;
+    let sweep = run_sweep_on(&map, &a.grid, tol);
+    let fig = plot::Fig2 {
+        map: &map,
+        linear: linear.as_ref(),
+        sweep: Some(&sweep),
+    };
+    let bytes = plot::render(&fig, format).map_err(|e| CliError {
+        code: EXIT_NO_SOLUTION,
+        message: e.to_string(),
+    })?;
+    write("--csv", &csv_path, &io::grid_csv(&sweep))?;
+    write(
+        "--boundary-csv",
+        &bcsv_path,
+        &io::boundary_csv(&map.boundary),
+    )?;
+    write("--out", &out, &bytes)?;
+    eprintln!("{}", summary(&sweep));
+    for br in &map.boundary.branches {
+        if let BranchEnd::Failed { reason, .. } = &br.end {
+            eprintln!(
+                "note: Phi0^({},{}) stops before the edge ({reason}); the region map continues it straight",
+                br.mode.alpha, br.mode.beta
+            );
+        }
+    }
+    eprintln!(
+        "wrote {}, {}, {} in {:.2} s",
+        out.display(),
+        csv_path.display(),
+        bcsv_path.display(),
+        clock.elapsed().as_secs_f64()
+    );
+    Ok(0)
 }
 
 /// Entry point of the binary: parses `std::env::args`, runs, prints errors.

@@ -7,6 +7,8 @@ use std::path::{Path, PathBuf};
 use serde_json::{Value, json};
 use thiserror::Error;
 
+use crate::boundary::Boundary;
+use crate::map::Sweep;
 use crate::model::{ModelError, Scale, SiArm};
 use crate::modes::SwitchTimes;
 use crate::solve::{Answer, Candidate};
@@ -238,4 +240,94 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         let _ = fs::remove_file(&tmp);
     }
     result
+}
+
+/// A number for CSV: shortest round-trip form (exponent where it is shorter).
+pub fn num(x: f64) -> String {
+    format!("{x:?}")
+}
+
+fn opt(x: Option<f64>) -> String {
+    x.map(num).unwrap_or_default()
+}
+
+/// Header of the grid CSV.
+pub const GRID_HEADER: [&str; 13] = [
+    "phi1_T",
+    "phi2_T",
+    "region",
+    "one_switch_control",
+    "alpha",
+    "beta",
+    "t1",
+    "t2",
+    "t3",
+    "T",
+    "residual",
+    "status",
+    "T_other_beta",
+];
+
+/// Header of the boundary CSV.
+pub const BOUNDARY_HEADER: [&str; 7] = [
+    "alpha", "beta", "t_fixed", "t_solved", "T", "phi1_T", "phi2_T",
+];
+
+/// The grid CSV: one row per grid point (row-major in φ2ᵀ, then φ1ᵀ), empty fields
+/// where there is no value.
+pub fn grid_csv(sweep: &Sweep) -> Vec<u8> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(GRID_HEADER).expect("in memory");
+    for p in &sweep.points {
+        let best = p.answer.as_ref().and_then(|a| a.best());
+        let region = p.region.map(|r| r.to_string()).unwrap_or_default();
+        let is_start = p.region == Some(crate::modes::Region::Start);
+        let (kind, alpha, beta) = match best {
+            Some(s) if !is_start => (
+                s.mode.kind.number().to_string(),
+                s.mode.alpha.to_string(),
+                s.mode.beta.to_string(),
+            ),
+            _ => Default::default(),
+        };
+        let t = best.map(|s| s.times);
+        w.write_record([
+            num(p.phi[0]),
+            num(p.phi[1]),
+            region,
+            kind,
+            alpha,
+            beta,
+            opt(t.map(|t| t.t1)),
+            opt(t.map(|t| t.t2)),
+            opt(t.map(|t| t.t3)),
+            opt(t.map(|t| t.t_final)),
+            opt(best.map(|s| s.residual)),
+            p.status().to_string(),
+            opt(p.t_other_beta()),
+        ])
+        .expect("in memory");
+    }
+    w.into_inner().expect("in memory")
+}
+
+/// The boundary CSV: one row per traced point, in order along each branch.
+pub fn boundary_csv(boundary: &Boundary) -> Vec<u8> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(BOUNDARY_HEADER).expect("in memory");
+    for br in &boundary.branches {
+        for p in &br.points {
+            w.write_record([
+                br.mode.alpha.to_string(),
+                br.mode.beta.to_string(),
+                num(p.t_fixed),
+                num(p.t_solved),
+                num(p.t_final),
+                num(p.phi[0]),
+                num(p.phi[1]),
+            ])
+            .expect("in memory");
+        }
+    }
+    w.into_inner().expect("in memory")
 }

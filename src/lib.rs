@@ -24,13 +24,16 @@
 
 #![warn(missing_docs)]
 
+pub mod boundary;
 pub mod cli;
 pub mod control;
 pub mod integrate;
 pub mod io;
 pub mod linear;
+pub mod map;
 pub mod model;
 pub mod modes;
+pub mod plot;
 pub mod solve;
 
 /// The README's Rust examples, compiled and run as doc-tests.

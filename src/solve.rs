@@ -33,6 +33,9 @@ pub struct SolverOptions {
     pub max_iter: usize,
     /// Try continuation in `l` when the direct solve fails.
     pub continuation: bool,
+    /// Continuation from a seed at another target halves its step at most this many
+    /// times (0: only the direct step).
+    pub path_halvings: u32,
     /// Last resort when nothing else converged: a fixed grid of starting guesses around
     /// the closed form (see [`multistart_guesses`]); the first converged solution is kept.
     pub multistart: bool,
@@ -45,6 +48,7 @@ impl Default for SolverOptions {
             residual_tol: RESIDUAL_TOL,
             max_iter: 60,
             continuation: true,
+            path_halvings: 5,
             multistart: true,
         }
     }
@@ -416,8 +420,17 @@ fn stop(
     })
 }
 
+/// A known solution of a mode at another target, to continue from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Seed {
+    /// The target it solves (absolute angles, same start).
+    pub target: [f64; 2],
+    /// Its times.
+    pub times: SwitchTimes,
+}
+
 /// Solves one mode from `guess` (default: the closed form of section 2), verifies it by
-/// re-simulation, and falls back to continuation in `l` if enabled.
+/// re-simulation, and falls back to continuation in `l` and multi-start if enabled.
 ///
 /// ```
 /// use regionmap::{model::{Arm, Endpoints}, modes::{Mode, OneSwitch}, solve};
@@ -434,20 +447,38 @@ pub fn solve_mode(
     guess: Option<SwitchTimes>,
     opts: &SolverOptions,
 ) -> Result<ModeSolution, SolveFailure> {
-    let d = e.displacement();
-    let guess = guess.unwrap_or_else(|| linear::mode_times(arm, d, mode));
-    let direct = levenberg_marquardt(arm, e, mode, guess, opts)
-        .and_then(|(t, it)| verify(arm, e, mode, t, it, opts));
-    let err = match direct {
-        Ok(s) => return Ok(s),
-        Err(err) => err,
+    let times = guess.unwrap_or_else(|| linear::mode_times(arm, e.displacement(), mode));
+    let seed = Seed {
+        target: e.target,
+        times,
     };
-    if opts.continuation && arm.l() > 0.0 && linear::exact(arm, d, mode) {
-        let found =
-            continuation(arm, e, mode, opts).and_then(|(t, it)| verify(arm, e, mode, t, it, opts));
-        if found.is_ok() {
-            return found;
-        }
+    solve_mode_seeded(arm, e, mode, &[seed], opts)
+}
+
+/// Solves one mode from each seed in turn (continuing along the straight path from the
+/// seed's target to this one when they differ), then the fallbacks of `opts`:
+/// continuation in `l` from the closed form, multi-start. The first verified solution
+/// is returned; otherwise the failure of the first seed.
+pub fn solve_mode_seeded(
+    arm: &Arm,
+    e: &Endpoints,
+    mode: Mode,
+    seeds: &[Seed],
+    opts: &SolverOptions,
+) -> Result<ModeSolution, SolveFailure> {
+    let linear_seed = Seed {
+        target: e.target,
+        times: linear::mode_times(arm, e.displacement(), mode),
+    };
+    let extra = (!seeds.contains(&linear_seed)).then_some(linear_seed);
+    let all: Vec<Seed> = seeds.iter().copied().chain(extra).collect();
+    let first_err = match solve_from_seeds(arm, e, mode, &all, opts) {
+        Ok(s) => return Ok(s),
+        Err(err) => Some(err),
+    };
+    let err = first_err.expect("at least the closed-form seed was tried");
+    if let Ok(s) = continuation_in_l(arm, e, mode, opts) {
+        return Ok(s);
     }
     if opts.multistart {
         if let Some(s) = multistart(arm, e, mode, opts) {
@@ -455,6 +486,90 @@ pub fn solve_mode(
         }
     }
     Err(err)
+}
+
+/// Tries the seeds in turn (see [`solve_mode_seeded`]) and nothing else.
+pub fn solve_from_seeds(
+    arm: &Arm,
+    e: &Endpoints,
+    mode: Mode,
+    seeds: &[Seed],
+    opts: &SolverOptions,
+) -> Result<ModeSolution, SolveFailure> {
+    let mut first_err = None;
+    for seed in seeds {
+        match along(arm, e, mode, seed, opts).and_then(|(t, it)| verify(arm, e, mode, t, it, opts))
+        {
+            Ok(s) => return Ok(s),
+            Err(err) => {
+                first_err.get_or_insert(err);
+            }
+        }
+    }
+    Err(first_err.unwrap_or(SolveFailure::Stalled {
+        residual: f64::INFINITY,
+    }))
+}
+
+/// Continuation in `l` from 0, where the closed form is exact, if `opts.continuation`
+/// and the mode solves the linear problem at this target.
+pub fn continuation_in_l(
+    arm: &Arm,
+    e: &Endpoints,
+    mode: Mode,
+    opts: &SolverOptions,
+) -> Result<ModeSolution, SolveFailure> {
+    if !(opts.continuation && arm.l() > 0.0 && linear::exact(arm, e.displacement(), mode)) {
+        return Err(SolveFailure::Stalled {
+            residual: f64::INFINITY,
+        });
+    }
+    continuation(arm, e, mode, opts).and_then(|(t, it)| verify(arm, e, mode, t, it, opts))
+}
+
+/// Levenberg–Marquardt from a seed: directly if the seed solves this target's problem
+/// or the full step works, else along the straight path from the seed's target in
+/// halving steps (down to `2^-path_halvings` of the way).
+fn along(
+    arm: &Arm,
+    e: &Endpoints,
+    mode: Mode,
+    seed: &Seed,
+    opts: &SolverOptions,
+) -> Result<(SwitchTimes, usize), SolveFailure> {
+    let direct = levenberg_marquardt(arm, e, mode, seed.times, opts);
+    if direct.is_ok() || seed.target == e.target || opts.path_halvings == 0 {
+        return direct;
+    }
+    let min_step = 0.5f64.powi(opts.path_halvings as i32);
+    let (a, b) = (seed.target, e.target);
+    let mut s: f64 = 0.0;
+    let mut times = seed.times;
+    let mut step = 0.5;
+    let mut iterations = 0;
+    while s < 1.0 {
+        let s_next = (s + step).min(1.0);
+        let mid = Endpoints {
+            start: e.start,
+            target: [a[0] + s_next * (b[0] - a[0]), a[1] + s_next * (b[1] - a[1])],
+        };
+        match levenberg_marquardt(arm, &mid, mode, times, opts) {
+            Ok((t, it)) => {
+                times = t;
+                iterations += it;
+                s = s_next;
+                step *= 2.0;
+            }
+            Err(err @ SolveFailure::ConstraintActive { .. }) if s_next >= 1.0 => return Err(err),
+            Err(err) => {
+                step *= 0.5;
+                if step < min_step {
+                    return Err(err);
+                }
+            }
+        }
+    }
+    Ok((times, iterations))
 }
 
 /// The fixed starting guesses of the multi-start fallback: `T` at 1, 0.8, 1.25 and 1.6
@@ -490,7 +605,14 @@ pub fn multistart_guesses(arm: &Arm, e: &Endpoints, mode: Mode) -> Vec<SwitchTim
     out
 }
 
-fn multistart(arm: &Arm, e: &Endpoints, mode: Mode, opts: &SolverOptions) -> Option<ModeSolution> {
+/// The multi-start fallback alone for one mode: the first guess of
+/// [`multistart_guesses`] that converges, if any.
+pub fn multistart(
+    arm: &Arm,
+    e: &Endpoints,
+    mode: Mode,
+    opts: &SolverOptions,
+) -> Option<ModeSolution> {
     multistart_any(arm, e, &[mode], opts).map(|(_, s)| s)
 }
 
@@ -608,6 +730,11 @@ pub struct Answer {
 }
 
 impl Answer {
+    /// Points `best` at the fastest converged candidate again (after candidates changed).
+    pub fn recompute_best(&mut self) {
+        self.best = fastest(&self.candidates);
+    }
+
     /// The fastest converged solution.
     pub fn best(&self) -> Option<&ModeSolution> {
         self.best
@@ -649,7 +776,7 @@ pub fn solve_in_region(
     e: &Endpoints,
     region: Region,
     opts: &SolverOptions,
-    guess: impl Fn(Mode) -> Option<SwitchTimes>,
+    seeds: impl Fn(Mode) -> Vec<Seed>,
 ) -> Answer {
     let mut candidates: Vec<Candidate> = Vec::new();
     if region == Region::Start {
@@ -670,14 +797,10 @@ pub fn solve_in_region(
             fell_back: false,
         };
     }
-    // Cheapest first: direct solves; continuation in l only for a kind none of whose
-    // modes converged directly; multi-start only when nothing converged at all.
+    // Cheapest first: seeds and the closed-form guess; continuation in l only for a kind
+    // none of whose modes converged so; multi-start only when nothing converged at all.
     let direct = SolverOptions {
         continuation: false,
-        multistart: false,
-        ..*opts
-    };
-    let continued = SolverOptions {
         multistart: false,
         ..*opts
     };
@@ -686,12 +809,12 @@ pub fn solve_in_region(
         for &mode in modes {
             out.push(Candidate {
                 mode,
-                outcome: solve_mode(arm, e, mode, guess(mode), &direct),
+                outcome: solve_mode_seeded(arm, e, mode, &seeds(mode), &direct),
             });
         }
-        if opts.continuation && out[start..].iter().all(|c| c.outcome.is_err()) {
+        if out[start..].iter().all(|c| c.outcome.is_err()) {
             for c in &mut out[start..] {
-                if let Ok(s) = solve_mode(arm, e, c.mode, guess(c.mode), &continued) {
+                if let Ok(s) = continuation_in_l(arm, e, c.mode, opts) {
                     c.outcome = Ok(s);
                 }
             }
@@ -699,6 +822,15 @@ pub fn solve_in_region(
     };
     let first = region.modes();
     run(&first, &mut candidates);
+    // Both β matter (the faster is kept): a β that failed while the other converged gets
+    // the multi-start too.
+    if opts.multistart && candidates.iter().any(|c| c.outcome.is_ok()) {
+        for c in candidates.iter_mut().filter(|c| c.outcome.is_err()) {
+            if let Some(s) = multistart(arm, e, c.mode, opts) {
+                c.outcome = Ok(s);
+            }
+        }
+    }
     let mut fell_back = false;
     if candidates.iter().all(|c| c.outcome.is_err()) {
         let kind = region.kind().expect("not the start").other();
@@ -742,7 +874,7 @@ fn fastest(candidates: &[Candidate]) -> Option<usize> {
 /// ```
 pub fn solve(arm: &Arm, e: &Endpoints, opts: &SolverOptions) -> Answer {
     let region = linear::region(arm, e.displacement());
-    solve_in_region(arm, e, region, opts, |_| None)
+    solve_in_region(arm, e, region, opts, |_| Vec::new())
 }
 
 #[cfg(test)]

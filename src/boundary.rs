@@ -1,0 +1,478 @@
+//! The boundary Φ0(l) by the semi-inverse method of section 3.1.
+//!
+//! For each one-switch mode (3.3) the elbow's switching time `t2` is swept; for each `t2`
+//! the shoulder's `t1` and `T` are solved from the two velocity conditions of (3.4), and
+//! the end point `(φ1ᵀ, φ2ᵀ)` is recorded. The momentum law of NOTES gives `T = 2 t1`
+//! exactly, and with `K(T) = 0` the two velocity conditions reduce to one equation in
+//! `t1`:
+//!
+//! ```text
+//! g(t1) = [(I2 + l c) φ1'(T) − (J1 + l c) φ2'(T)] / |(J1 + l c, I2 + l c)| = 0,   T = 2 t1,
+//! ```
+//!
+//! which together with `K = (J1 + l c) φ1' + (I2 + l c) φ2' = 0` forces both velocities to
+//! zero (the two rows are orthogonal). It is solved by safeguarded Newton with the exact
+//! derivative from the variational equations.
+
+use rayon::prelude::*;
+use thiserror::Error;
+
+use crate::integrate::{self, IntegrationError, Tolerance};
+use crate::model::{Arm, State};
+use crate::modes::OneSwitchMode;
+use crate::solve::verification_tol;
+
+/// Options of the boundary tracing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TraceOptions {
+    /// Half-width E of the box Φ = [−E, E]² of absolute angles (the paper: 2π).
+    pub extent: f64,
+    /// Largest distance between neighbouring points of a branch, rad.
+    pub max_spacing: f64,
+    /// Integration tolerance.
+    pub tol: Tolerance,
+    /// Largest `max(|φ1'(T)|, |φ2'(T)|)` of a reported point, by re-simulation.
+    pub residual_tol: f64,
+}
+
+impl Default for TraceOptions {
+    fn default() -> Self {
+        Self {
+            extent: 2.0 * std::f64::consts::PI,
+            max_spacing: 0.02,
+            tol: integrate::DEFAULT_TOL,
+            residual_tol: crate::solve::RESIDUAL_TOL,
+        }
+    }
+}
+
+/// Why a boundary point could not be found.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum BoundaryFailure {
+    /// The integrator failed.
+    #[error("integration failed: {0}")]
+    Integration(#[from] IntegrationError),
+    /// Newton's iteration did not reach a root of g(t1).
+    #[error(
+        "no root of the velocity condition for t2 = {t2}: |g| = {g:.3e} after {iterations} iterations"
+    )]
+    NoRoot {
+        /// The fixed switching time.
+        t2: f64,
+        /// The last |g|.
+        g: f64,
+        /// Iterations done.
+        iterations: usize,
+    },
+    /// Re-simulation does not confirm the rest at T.
+    #[error("re-simulation gives max |φ'(T)| = {residual:.3e}")]
+    Verification {
+        /// The re-simulated residual.
+        residual: f64,
+    },
+}
+
+/// One point of a branch Φ0^(α,β)(l).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoundaryPoint {
+    /// The swept switching time, `t2` (elbow).
+    pub t_fixed: f64,
+    /// The solved switching time, `t1` (shoulder).
+    pub t_solved: f64,
+    /// Final time, `T = 2 t1`.
+    pub t_final: f64,
+    /// End point `(φ1ᵀ, φ2ᵀ)`, absolute angles.
+    pub phi: [f64; 2],
+    /// `max(|φ1'(T)|, |φ2'(T)|)` by re-simulation.
+    pub residual: f64,
+}
+
+/// How a branch ends.
+#[derive(Debug, Clone, PartialEq)]
+pub enum BranchEnd {
+    /// On the edge of the box Φ (the last point lies on it).
+    Edge,
+    /// A boundary point could not be solved; the branch stops before it.
+    Failed {
+        /// The swept time that failed.
+        t_fixed: f64,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// A traced branch Φ0^(α,β)(l): an ordered polyline from the start to the box edge.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Branch {
+    /// The one-switch mode (3.3).
+    pub mode: OneSwitchMode,
+    /// Points in order along the branch, the start first.
+    pub points: Vec<BoundaryPoint>,
+    /// How it ends.
+    pub end: BranchEnd,
+}
+
+/// The four branches of Φ0(l) from one start, in the order of [`OneSwitchMode::all`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Boundary {
+    /// The arm.
+    pub arm: Arm,
+    /// Start `(φ1⁰, φ2⁰)`.
+    pub start: [f64; 2],
+    /// Half-width of the box.
+    pub extent: f64,
+    /// The branches.
+    pub branches: Vec<Branch>,
+}
+
+struct Eval {
+    g: f64,
+    /// `∂g/∂t1` (with `T = 2 t1`) and `∂g/∂t2`.
+    dg: [f64; 2],
+    x: State,
+}
+
+fn eval_g(
+    arm: &Arm,
+    x0: State,
+    mode: OneSwitchMode,
+    t1: f64,
+    t2: f64,
+    tol: Tolerance,
+) -> Result<Eval, IntegrationError> {
+    let u = mode
+        .relay(arm, t1, t2, 2.0 * t1)
+        .expect("0 ≤ t2 ≤ 2 t1 by construction");
+    let s = integrate::sensitivity(arm, x0, &u, tol)?;
+    let x = s.x_final;
+    let (sn, c) = (x[0] - x[2]).sin_cos();
+    let l = arm.l();
+    let a = arm.j1() + l * c;
+    let b = arm.i2() + l * c;
+    let norm = a.hypot(b);
+    let g = (b * x[1] - a * x[3]) / norm;
+    // ∂g/∂x (up to the derivative of the normalisation, which multiplies g).
+    let dd = -l * sn * (x[1] - x[3]) / norm;
+    let grad = [dd, b / norm, -dd, -a / norm];
+    let dot = |v: &State| (0..4).map(|i| grad[i] * v[i]).sum::<f64>();
+    let dx1: State = std::array::from_fn(|i| s.d_switch[0][0][i] + 2.0 * s.d_final_time[i]);
+    Ok(Eval {
+        g,
+        dg: [dot(&dx1), dot(&s.d_switch[1][0])],
+        x,
+    })
+}
+
+/// Solves `g = 0` on the line `(t1, t2) = q + σ n` of the `(t1, t2)` plane, keeping
+/// `0 ≤ t2 ≤ 2 t1`: safeguarded Newton in σ with a bracket once one is found.
+fn solve_on_line(
+    arm: &Arm,
+    start: [f64; 2],
+    mode: OneSwitchMode,
+    q: [f64; 2],
+    n: [f64; 2],
+    opts: &TraceOptions,
+) -> Result<BoundaryPoint, BoundaryFailure> {
+    let x0 = [0.0, 0.0, start[1] - start[0], 0.0];
+    // Feasible σ: t2 = q2 + σ n2 ≥ 0 and 2 t1 − t2 = (2 q1 − q2) + σ (2 n1 − n2) > 0.
+    let (mut s_lo, mut s_hi) = (f64::NEG_INFINITY, f64::INFINITY);
+    for (c0, c1) in [(q[1], n[1]), (2.0 * q[0] - q[1], 2.0 * n[0] - n[1])] {
+        if c1 > 0.0 {
+            s_lo = s_lo.max(-c0 / c1);
+        } else if c1 < 0.0 {
+            s_hi = s_hi.min(-c0 / c1);
+        } else if c0 < 0.0 {
+            return Err(BoundaryFailure::NoRoot {
+                t2: q[1],
+                g: f64::NAN,
+                iterations: 0,
+            });
+        }
+    }
+    let pad = 1e-9 * (q[0].abs() + q[1].abs()).max(1e-9);
+    let (s_lo, s_hi) = (s_lo + pad, s_hi - pad);
+    let at = |s: f64| [q[0] + s * n[0], q[1] + s * n[1]];
+    let mut sig = 0.0f64.clamp(s_lo, s_hi);
+    let mut bracket: Option<(f64, f64, f64, f64)> = None;
+    let mut prev: Option<(f64, f64)> = None;
+    let mut last = f64::INFINITY;
+    let scale = q[0].abs().max(q[1].abs()).max(1e-3);
+    for it in 0..60 {
+        let [t1, t2] = at(sig);
+        let ev = eval_g(arm, x0, mode, t1, t2, opts.tol)?;
+        last = ev.g.abs();
+        let vmax = ev.x[1].abs().max(ev.x[3].abs());
+        if vmax <= 1e-2 * opts.residual_tol {
+            return finish(arm, x0, start, mode, t1, t2, opts);
+        }
+        if let Some((sp, gp)) = prev {
+            if gp.signum() != ev.g.signum() {
+                bracket = Some(if sp < sig {
+                    (sp, gp, sig, ev.g)
+                } else {
+                    (sig, ev.g, sp, gp)
+                });
+            } else if let Some((a, ga, b, gb)) = bracket {
+                bracket = Some(if ga.signum() == ev.g.signum() {
+                    (sig, ev.g, b, gb)
+                } else {
+                    (a, ga, sig, ev.g)
+                });
+            }
+        }
+        prev = Some((sig, ev.g));
+        let slope = ev.dg[0] * n[0] + ev.dg[1] * n[1];
+        let newton = if slope != 0.0 {
+            sig - ev.g / slope
+        } else {
+            f64::NAN
+        };
+        let next = match bracket {
+            Some((a, _, b, _)) if !(newton > a && newton < b) => 0.5 * (a + b),
+            Some(_) => newton,
+            None if newton.is_finite() => {
+                let lim = 0.5 * scale;
+                newton.clamp(sig - lim, sig + lim).clamp(s_lo, s_hi)
+            }
+            None => (sig + 0.5 * scale).min(s_hi),
+        };
+        if vmax <= opts.residual_tol && (next - sig).abs() <= 1e-10 * scale {
+            return finish(arm, x0, start, mode, t1, t2, opts);
+        }
+        if (next - sig).abs() <= 4.0 * f64::EPSILON * scale {
+            return Err(BoundaryFailure::NoRoot {
+                t2,
+                g: last,
+                iterations: it,
+            });
+        }
+        sig = next;
+    }
+    Err(BoundaryFailure::NoRoot {
+        t2: at(sig)[1],
+        g: last,
+        iterations: 60,
+    })
+}
+
+/// Solves one boundary point: for mode `mode` and elbow switching time `t2`, the shoulder
+/// time `t1` with both velocities zero at `T = 2 t1`, from the guess `guess_t1`.
+/// Returns the point in absolute angles.
+///
+/// ```
+/// use regionmap::{boundary, model::Arm, modes::OneSwitchMode};
+/// // NOTES: l = 0.2, mode (0,0), t2 = 1.0 → t1 = 0.928300, end (0.482329, 2.563063).
+/// let p = boundary::solve_point(&Arm::paper(), [0.0, 0.0], OneSwitchMode { alpha: 0, beta: 0 },
+///                               1.0, 1.0, &Default::default()).unwrap();
+/// assert!((p.t_solved - 0.928300).abs() < 1e-6);
+/// assert!((p.phi[0] - 0.482329).abs() < 1e-6 && (p.phi[1] - 2.563063).abs() < 1e-6);
+/// ```
+pub fn solve_point(
+    arm: &Arm,
+    start: [f64; 2],
+    mode: OneSwitchMode,
+    t2: f64,
+    guess_t1: f64,
+    opts: &TraceOptions,
+) -> Result<BoundaryPoint, BoundaryFailure> {
+    solve_on_line(arm, start, mode, [guess_t1, t2], [1.0, 0.0], opts)
+}
+
+fn finish(
+    arm: &Arm,
+    x0: State,
+    start: [f64; 2],
+    mode: OneSwitchMode,
+    t1: f64,
+    t2: f64,
+    opts: &TraceOptions,
+) -> Result<BoundaryPoint, BoundaryFailure> {
+    let u = mode
+        .relay(arm, t1, t2, 2.0 * t1)
+        .expect("0 ≤ t2 ≤ 2 t1 by construction");
+    let x = integrate::final_state(arm, x0, &u, verification_tol(opts.tol))?;
+    let residual = x[1].abs().max(x[3].abs());
+    if residual > opts.residual_tol {
+        return Err(BoundaryFailure::Verification { residual });
+    }
+    Ok(BoundaryPoint {
+        t_fixed: t2,
+        t_solved: t1,
+        t_final: 2.0 * t1,
+        phi: [x[0] + start[0], x[2] + start[0]],
+        residual,
+    })
+}
+
+/// `> 0` outside the box `[−E, E]²`, `≤ 0` inside.
+fn outside(phi: [f64; 2], e: f64) -> f64 {
+    (phi[0].abs() - e).max(phi[1].abs() - e)
+}
+
+/// Traces one branch from the start to the edge of the box: the first point with `t2`
+/// fixed, then secant continuation in the `(t1, t2)` plane (predictor along the last
+/// chord, corrector perpendicular to it), which passes folds where `t2` turns back.
+pub fn trace_branch(
+    arm: &Arm,
+    start: [f64; 2],
+    mode: OneSwitchMode,
+    opts: &TraceOptions,
+) -> Branch {
+    let e = opts.extent;
+    let origin = BoundaryPoint {
+        t_fixed: 0.0,
+        t_solved: 0.0,
+        t_final: 0.0,
+        phi: start,
+        residual: 0.0,
+    };
+    let mut points = vec![origin];
+    let aim = 0.75 * opts.max_spacing;
+    let dist = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+    let failed = |points: Vec<BoundaryPoint>, t_fixed: f64, err: BoundaryFailure| Branch {
+        mode,
+        points,
+        end: BranchEnd::Failed {
+            t_fixed,
+            reason: err.to_string(),
+        },
+    };
+    // First point: t2 fixed, t1 from the l = 0 value t1 = t2; shrink until close enough.
+    let mut t2 = 0.05;
+    let first = loop {
+        match solve_point(arm, start, mode, t2, t2, opts) {
+            Ok(p) if dist(p.phi, start) <= opts.max_spacing => break p,
+            Ok(p) => t2 *= 0.9 * aim / dist(p.phi, start),
+            Err(err) => {
+                t2 *= 0.5;
+                if t2 < 1e-9 {
+                    return failed(points, t2, err);
+                }
+            }
+        }
+    };
+    if outside(first.phi, e) > 0.0 {
+        return failed(
+            points,
+            first.t_fixed,
+            BoundaryFailure::NoRoot {
+                t2: first.t_fixed,
+                g: 0.0,
+                iterations: 0,
+            },
+        );
+    }
+    points.push(first);
+    // Step length in the (t1, t2) plane.
+    let mut h = (first.t_solved.hypot(first.t_fixed)) * aim / dist(first.phi, start).max(1e-300);
+    loop {
+        let n = points.len();
+        let (p0, p1) = (points[n - 2], points[n - 1]);
+        let chord = [p1.t_solved - p0.t_solved, p1.t_fixed - p0.t_fixed];
+        let len = chord[0].hypot(chord[1]);
+        let tau = [chord[0] / len, chord[1] / len];
+        let q = [p1.t_solved + h * tau[0], p1.t_fixed + h * tau[1]];
+        let p = match solve_on_line(arm, start, mode, q, [-tau[1], tau[0]], opts) {
+            Ok(p) => p,
+            Err(err) => {
+                h *= 0.5;
+                if h < 1e-9 * len.max(1.0) {
+                    return failed(points, q[1], err);
+                }
+                continue;
+            }
+        };
+        let d = dist(p.phi, p1.phi);
+        if d > opts.max_spacing {
+            h *= 0.9 * aim / d;
+            continue;
+        }
+        if outside(p.phi, e) > 0.0 {
+            return match edge_point(arm, start, mode, p1, p, opts) {
+                Ok(q) => {
+                    points.push(q);
+                    Branch {
+                        mode,
+                        points,
+                        end: BranchEnd::Edge,
+                    }
+                }
+                Err(err) => failed(points, p.t_fixed, err),
+            };
+        }
+        points.push(p);
+        h *= (aim / d.max(1e-300)).clamp(0.5, 2.0);
+    }
+}
+
+/// The point of the branch on the box edge, between `a` (inside) and `b` (outside):
+/// Illinois on the position along the chord, each trial corrected onto the branch.
+fn edge_point(
+    arm: &Arm,
+    start: [f64; 2],
+    mode: OneSwitchMode,
+    a: BoundaryPoint,
+    b: BoundaryPoint,
+    opts: &TraceOptions,
+) -> Result<BoundaryPoint, BoundaryFailure> {
+    let e = opts.extent;
+    let chord = [b.t_solved - a.t_solved, b.t_fixed - a.t_fixed];
+    let len = chord[0].hypot(chord[1]);
+    let n = [-chord[1] / len, chord[0] / len];
+    let (mut ta, mut tb) = (0.0, 1.0);
+    let (mut ha, mut hb) = (outside(a.phi, e), outside(b.phi, e));
+    let mut best = a;
+    let mut side = 0;
+    for _ in 0..100 {
+        let th = (ta * hb - tb * ha) / (hb - ha);
+        let q = [a.t_solved + th * chord[0], a.t_fixed + th * chord[1]];
+        let p = solve_on_line(arm, start, mode, q, n, opts)?;
+        let h = outside(p.phi, e);
+        if h <= 0.0 {
+            best = p;
+        }
+        if h.abs() <= 1e-12 * e || (tb - ta) <= 1e-15 {
+            return Ok(if h <= 0.0 { p } else { best });
+        }
+        if h > 0.0 {
+            tb = th;
+            hb = h;
+            if side == -1 {
+                ha *= 0.5;
+            }
+            side = -1;
+        } else {
+            ta = th;
+            ha = h;
+            if side == 1 {
+                hb *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    Ok(best)
+}
+
+/// Traces the four branches of Φ0(l) in parallel.
+pub fn trace(arm: &Arm, start: [f64; 2], opts: &TraceOptions) -> Boundary {
+    let branches = OneSwitchMode::all()
+        .par_iter()
+        .map(|&m| trace_branch(arm, start, m, opts))
+        .collect();
+    Boundary {
+        arm: *arm,
+        start,
+        extent: opts.extent,
+        branches,
+    }
+}
+
+impl Boundary {
+    /// The branch of mode `(α, β)`.
+    pub fn branch(&self, mode: OneSwitchMode) -> &Branch {
+        self.branches
+            .iter()
+            .find(|b| b.mode == mode)
+            .expect("all four modes traced")
+    }
+}

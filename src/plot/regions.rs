@@ -1,0 +1,312 @@
+//! The paper's Fig. 2: the boundary Φ0(l) (bold), Φ0(0) (dashed), the four regions
+//! shaded and labelled, the start marked, failed grid points crossed out.
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::{Figure, err, font};
+use crate::map::{RegionMap, RegionPolygon, Sweep};
+use crate::modes::Region;
+
+/// Fill colour of a region.
+pub fn region_colour(r: Region) -> RGBColor {
+    match r {
+        Region::Phi1 { alpha: 0 } => RGBColor(198, 219, 239),
+        Region::Phi1 { .. } => RGBColor(199, 233, 192),
+        Region::Phi2 { alpha: 0 } => RGBColor(253, 208, 162),
+        Region::Phi2 { .. } => RGBColor(218, 218, 235),
+        _ => WHITE,
+    }
+}
+
+/// `Φ₁⁽⁰⁾` and so on.
+pub fn region_label(r: Region) -> String {
+    let sup = |a: u8| if a == 0 { "⁽⁰⁾" } else { "⁽¹⁾" };
+    match r {
+        Region::Phi1 { alpha } => format!("Φ₁{}", sup(alpha)),
+        Region::Phi2 { alpha } => format!("Φ₂{}", sup(alpha)),
+        Region::Phi0 { alpha, beta } => format!("Φ₀⁽{alpha},{beta}⁾"),
+        Region::Start => "start".into(),
+    }
+}
+
+fn region_meaning(r: Region) -> String {
+    let sign = |a: u8| if a == 0 { '+' } else { '−' };
+    match r {
+        Region::Phi1 { alpha } => format!("M1 switches once (first {}M1⁰), M2 twice", sign(alpha)),
+        Region::Phi2 { alpha } => format!("M2 switches once (first {}M2⁰), M1 twice", sign(alpha)),
+        _ => String::new(),
+    }
+}
+
+/// A point well inside the polygon (the lattice point farthest from its edges), for the
+/// label.
+fn label_point(poly: &RegionPolygon, e: f64) -> Option<[f64; 2]> {
+    let v = &poly.vertices;
+    let n = 60;
+    let mut best: Option<(f64, [f64; 2])> = None;
+    for j in 0..n {
+        for i in 0..n {
+            let p = [
+                -e + 2.0 * e * (i as f64 + 0.5) / n as f64,
+                -e + 2.0 * e * (j as f64 + 0.5) / n as f64,
+            ];
+            if !poly.contains(p) {
+                continue;
+            }
+            let mut d = f64::INFINITY;
+            for k in 0..v.len() {
+                let (a, b) = (v[k], v[(k + 1) % v.len()]);
+                let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+                let len2 = dx * dx + dy * dy;
+                let t = if len2 > 0.0 {
+                    (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                d = d.min((p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy));
+            }
+            if best.is_none_or(|(bd, _)| d > bd) {
+                best = Some((d, p));
+            }
+        }
+    }
+    best.map(|(_, p)| p)
+}
+
+/// The data of Fig. 2.
+#[derive(Debug, Clone, Copy)]
+pub struct Fig2<'a> {
+    /// The map at the arm's `l`.
+    pub map: &'a RegionMap,
+    /// The same arm at `l = 0`, drawn dashed (omitted when the arm has `l = 0`).
+    pub linear: Option<&'a RegionMap>,
+    /// The solved grid, whose failures are marked.
+    pub sweep: Option<&'a Sweep>,
+}
+
+impl Figure for Fig2<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1000, 1160)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        draw_fig2(root, self)
+    }
+}
+
+/// Draws Fig. 2 on `root`.
+pub fn draw_fig2<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    fig: &Fig2,
+) -> Result<(), String> {
+    root.fill(&WHITE).map_err(err)?;
+    let (w, h) = root.dim_in_pixel();
+    let (top, bottom) = root.split_vertically(h - 150);
+    let b = &fig.map.boundary;
+    let e = b.extent;
+    let arm = b.arm;
+    let caption = format!(
+        "Regions of the three-switch modes: l = {}, I1 = {:.4}, I2 = {:.4}, M1⁰/M2⁰ = {}",
+        arm.l(),
+        arm.i1(),
+        arm.i2(),
+        arm.m1_max()
+    );
+    let mut chart = ChartBuilder::on(&top)
+        .caption(caption, font(22.0))
+        .margin(20)
+        .x_label_area_size(55)
+        .y_label_area_size(70)
+        .build_cartesian_2d(-e..e, -e..e)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("φ₁ᵀ, rad")
+        .y_desc("φ₂ᵀ, rad")
+        .label_style(font(17.0))
+        .axis_desc_style(font(20.0))
+        .light_line_style(RGBColor(235, 235, 235))
+        .bold_line_style(RGBColor(200, 200, 200))
+        .draw()
+        .map_err(err)?;
+    let clip = |p: [f64; 2]| (p[0].clamp(-e, e), p[1].clamp(-e, e));
+    for poly in &fig.map.polygons {
+        let pts: Vec<(f64, f64)> = poly.vertices.iter().map(|&p| clip(p)).collect();
+        chart
+            .draw_series(std::iter::once(Polygon::new(
+                pts,
+                region_colour(poly.region).filled(),
+            )))
+            .map_err(err)?;
+    }
+    let mut failed = 0usize;
+    if let Some(sweep) = fig.sweep {
+        let bad: Vec<(f64, f64)> = sweep
+            .points
+            .iter()
+            .filter(|p| p.status() != "ok")
+            .map(|p| (p.phi[0], p.phi[1]))
+            .collect();
+        failed = bad.len();
+        chart
+            .draw_series(
+                bad.into_iter()
+                    .map(|p| Cross::new(p, 4, RED.stroke_width(2))),
+            )
+            .map_err(err)?;
+    }
+    let grey = RGBColor(90, 90, 90);
+    if let Some(lin) = fig.linear {
+        for br in &lin.boundary.branches {
+            let pts: Vec<(f64, f64)> = br.points.iter().map(|p| clip(p.phi)).collect();
+            chart
+                .draw_series(DashedLineSeries::new(pts, 9, 6, grey.stroke_width(2)))
+                .map_err(err)?;
+        }
+    }
+    for br in &b.branches {
+        let pts: Vec<(f64, f64)> = br.points.iter().map(|p| clip(p.phi)).collect();
+        chart
+            .draw_series(LineSeries::new(pts, BLACK.stroke_width(4)))
+            .map_err(err)?;
+    }
+    for poly in &fig.map.polygons {
+        if let Some(p) = label_point(poly, e) {
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    region_label(poly.region),
+                    (p[0], p[1]),
+                    font(30.0).pos(plotters::style::text_anchor::Pos::new(
+                        plotters::style::text_anchor::HPos::Center,
+                        plotters::style::text_anchor::VPos::Center,
+                    )),
+                )))
+                .map_err(err)?;
+        }
+    }
+    let s = b.start;
+    chart
+        .draw_series([
+            Circle::new((s[0], s[1]), 6, BLACK.filled()),
+            Circle::new((s[0], s[1]), 9, BLACK.stroke_width(2)),
+        ])
+        .map_err(err)?;
+    chart
+        .draw_series(std::iter::once(
+            EmptyElement::at((s[0], s[1]))
+                + Text::new(
+                    format!("start ({}, {})", s[0], s[1]),
+                    (14, 6),
+                    font(18.0).pos(plotters::style::text_anchor::Pos::new(
+                        plotters::style::text_anchor::HPos::Left,
+                        plotters::style::text_anchor::VPos::Top,
+                    )),
+                ),
+        ))
+        .map_err(err)?;
+    draw_legend(&bottom, fig, failed, w).map_err(err)?;
+    Ok(())
+}
+
+/// A legend entry's symbol.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Swatch {
+    /// A line, solid or dashed.
+    Line(RGBColor, u32, bool),
+    /// A filled box.
+    Fill(RGBColor),
+    /// A cross marker.
+    Cross(RGBColor),
+}
+
+/// Draws a legend entry's symbol with its left end at `(x, y)`, 42 px wide.
+pub(crate) fn draw_swatch<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    swatch: Swatch,
+    x: i32,
+    y: i32,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    match swatch {
+        Swatch::Line(c, w, false) => area.draw(&PathElement::new(
+            vec![(x, y), (x + 42, y)],
+            c.stroke_width(w),
+        )),
+        Swatch::Line(c, w, true) => {
+            for k in 0..3 {
+                area.draw(&PathElement::new(
+                    vec![(x + k * 16, y), (x + k * 16 + 9, y)],
+                    c.stroke_width(w),
+                ))?;
+            }
+            Ok(())
+        }
+        Swatch::Fill(c) => area.draw(&Rectangle::new([(x, y - 9), (x + 42, y + 9)], c.filled())),
+        Swatch::Cross(c) => area.draw(&Cross::new((x + 21, y), 6, c.stroke_width(2))),
+    }
+}
+
+/// Draws legend entries in two columns.
+pub(crate) fn draw_legend_items<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    items: &[(Swatch, String)],
+    w: u32,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let x0 = 90i32;
+    let col = (w as i32 - x0) / 2;
+    for (k, (swatch, text)) in items.iter().enumerate() {
+        let (c, r) = ((k % 2) as i32, (k / 2) as i32);
+        let (x, y) = (x0 + c * col, 20 + r * 30);
+        draw_swatch(area, *swatch, x, y)?;
+        area.draw(&Text::new(
+            text.clone(),
+            (x + 54, y),
+            font(17.0).pos(plotters::style::text_anchor::Pos::new(
+                plotters::style::text_anchor::HPos::Left,
+                plotters::style::text_anchor::VPos::Center,
+            )),
+        ))?;
+    }
+    Ok(())
+}
+
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    fig: &Fig2,
+    failed: usize,
+    w: u32,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let l = fig.map.boundary.arm.l();
+    let mut items = vec![(
+        Swatch::Line(BLACK, 4, false),
+        format!("Φ₀(l), l = {l}: both drives switch once"),
+    )];
+    if fig.linear.is_some() {
+        items.push((
+            Swatch::Line(RGBColor(90, 90, 90), 2, true),
+            "Φ₀(0): the same arm with l = 0 (section 2)".into(),
+        ));
+    }
+    let mut order: Vec<&RegionPolygon> = fig.map.polygons.iter().collect();
+    order.sort_by_key(|p| match p.region {
+        Region::Phi1 { alpha } => alpha,
+        Region::Phi2 { alpha } => 2 + alpha,
+        _ => 4,
+    });
+    for poly in order {
+        items.push((
+            Swatch::Fill(region_colour(poly.region)),
+            format!(
+                "{}  {}",
+                region_label(poly.region),
+                region_meaning(poly.region)
+            ),
+        ));
+    }
+    if failed > 0 {
+        items.push((
+            Swatch::Cross(RED),
+            format!("no solution ({failed} grid points)"),
+        ));
+    }
+    draw_legend_items(area, &items, w)
+}

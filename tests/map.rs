@@ -1,0 +1,305 @@
+//! Φ0(l) by the semi-inverse method, classification and the grid sweep.
+
+mod common;
+
+use common::Rng;
+use regionmap::boundary::{self, BranchEnd, TraceOptions};
+use regionmap::integrate::{self, Tolerance};
+use regionmap::linear;
+use regionmap::map::{self, RegionMap, SweepOptions};
+use regionmap::model::{Arm, Endpoints};
+use regionmap::modes::{Mode, OneSwitch, OneSwitchMode, Region, SwitchTimes};
+
+fn dist_to_polyline(p: [f64; 2], pts: &[[f64; 2]]) -> f64 {
+    pts.windows(2)
+        .map(|w| {
+            let (a, b) = (w[0], w[1]);
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let len2 = dx * dx + dy * dy;
+            let t = if len2 > 0.0 {
+                (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The l = 0 line of branch (α, β) through the start, written out from section 2 with
+/// erratum 2: ψ = ±M1⁰ I2 Δφ2, i.e. J1 φ1 = I2 (s M1⁰ − 1) Δφ2 with s = +1 when α = β.
+/// Returns the distance of `p` (displacement) from it, and whether the signs match.
+fn off_line(arm: &Arm, mode: OneSwitchMode, d: [f64; 2]) -> f64 {
+    let s = if mode.alpha == mode.beta { 1.0 } else { -1.0 };
+    let (a, b) = (arm.j1(), -arm.i2() * (s * arm.m1_max() - 1.0));
+    (a * d[0] + b * d[1]).abs() / a.hypot(b)
+}
+
+#[test]
+fn l0_boundary_points_lie_on_the_lines_of_section_2() {
+    for m1_max in [0.5, 1.0, 2.0] {
+        let arm = Arm::new(1.0 / 3.0, 1.0 / 3.0, 0.0, m1_max).unwrap();
+        let b = boundary::trace(&arm, [0.0, 0.0], &TraceOptions::default());
+        for br in &b.branches {
+            assert_eq!(br.end, BranchEnd::Edge, "{:?}", br.mode);
+            assert!(br.points.len() > 100);
+            for p in &br.points {
+                assert!(
+                    off_line(&arm, br.mode, p.phi) < 1e-9,
+                    "{:?} M1max {m1_max}: {:?}",
+                    br.mode,
+                    p.phi
+                );
+                // Signs: Δφ2 has the sign of M2's first arc, ψ that of M1's.
+                if p.t_final > 0.0 {
+                    assert_eq!(p.phi[1] < 0.0, br.mode.beta == 1);
+                    assert_eq!(linear::psi(&arm, p.phi) < 0.0, br.mode.alpha == 1);
+                    assert!(
+                        (p.t_solved - p.t_fixed).abs() < 1e-9,
+                        "t1 = t2 = T/2 at l = 0"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn notes_boundary_point_at_l_0_2() {
+    // NOTES: l = 0.2, mode (0,0), t2 = 1.0: t1 = 0.928300, T = 1.856600, end (0.482329, 2.563063).
+    let p = boundary::solve_point(
+        &Arm::paper(),
+        [0.0, 0.0],
+        OneSwitchMode { alpha: 0, beta: 0 },
+        1.0,
+        1.0,
+        &TraceOptions::default(),
+    )
+    .unwrap();
+    assert!((p.t_solved - 0.928300).abs() < 1e-6);
+    assert!((p.t_final - 1.856600).abs() < 1e-6);
+    assert!(
+        (p.phi[0] - 0.482329).abs() < 1e-6 && (p.phi[1] - 2.563063).abs() < 1e-6,
+        "{:?}",
+        p.phi
+    );
+    assert!(p.residual <= 1e-10);
+}
+
+#[test]
+fn traced_points_are_rest_to_rest_and_closely_spaced() {
+    let arm = Arm::paper().with_l(0.5).unwrap();
+    let opts = TraceOptions::default();
+    let b = boundary::trace(&arm, [0.0, 0.0], &opts);
+    for br in &b.branches {
+        assert_eq!(br.end, BranchEnd::Edge, "{:?}", br.mode);
+        for w in br.points.windows(2) {
+            let d = (w[1].phi[0] - w[0].phi[0]).hypot(w[1].phi[1] - w[0].phi[1]);
+            assert!(d <= opts.max_spacing, "spacing {d}");
+        }
+        let last = br.points.last().unwrap().phi;
+        assert!(
+            (last[0].abs().max(last[1].abs()) - opts.extent).abs() < 1e-6,
+            "{last:?} not on the edge"
+        );
+        // Re-simulate every 25th point independently of the tracer.
+        for p in br.points.iter().skip(1).step_by(25) {
+            let u = br
+                .mode
+                .relay(&arm, p.t_solved, p.t_fixed, p.t_final)
+                .unwrap();
+            let x = integrate::final_state(&arm, [0.0; 4], &u, Tolerance::uniform(1e-13)).unwrap();
+            assert!(x[1].abs() < 1e-10 && x[3].abs() < 1e-10, "{:?}", x);
+            assert!((x[0] - p.phi[0]).abs() < 1e-9 && (x[2] - p.phi[1]).abs() < 1e-9);
+            assert_eq!(p.t_final, 2.0 * p.t_solved, "momentum law T = 2 t1");
+        }
+    }
+}
+
+#[test]
+fn branches_are_centrally_symmetric() {
+    for l in [0.2, 0.5] {
+        let arm = Arm::paper().with_l(l).unwrap();
+        let b = boundary::trace(&arm, [0.0, 0.0], &TraceOptions::default());
+        for br in &b.branches {
+            let mirror: Vec<[f64; 2]> = b
+                .branch(br.mode.mirrored())
+                .points
+                .iter()
+                .map(|p| [-p.phi[0], -p.phi[1]])
+                .collect();
+            for p in &br.points {
+                assert!(
+                    dist_to_polyline(p.phi, &mirror) < 1e-9,
+                    "l {l} {:?}",
+                    br.mode
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn small_l_boundary_is_near_the_l0_lines() {
+    let arm = Arm::paper().with_l(1e-4).unwrap();
+    let b = boundary::trace(&arm, [0.0, 0.0], &TraceOptions::default());
+    for br in &b.branches {
+        let worst = br
+            .points
+            .iter()
+            .map(|p| off_line(&arm, br.mode, p.phi))
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-3, "{:?}: {worst}", br.mode);
+        assert!(worst > 0.0);
+    }
+}
+
+#[test]
+fn classification_equals_the_closed_form_at_l0() {
+    let mut rng = Rng::new(11);
+    for m1_max in [0.5, 1.0, 2.0] {
+        let arm = Arm::new(0.2, 0.45, 0.0, m1_max).unwrap();
+        let start = [0.3, -0.2];
+        let opts = TraceOptions {
+            extent: 2.0 * std::f64::consts::PI,
+            ..Default::default()
+        };
+        let map = RegionMap::trace(&arm, start, &opts).unwrap();
+        let mut checked = 0;
+        while checked < 400 {
+            let t = [rng.uniform(-6.2, 6.2), rng.uniform(-6.2, 6.2)];
+            let d = [t[0] - start[0], t[1] - start[1]];
+            if OneSwitchMode::all()
+                .iter()
+                .any(|&m| off_line(&arm, m, d) < 1e-6)
+            {
+                continue;
+            }
+            assert_eq!(
+                map.classify(t, 1e-9),
+                Some(linear::region(&arm, d)),
+                "{t:?}, M1max {m1_max}"
+            );
+            checked += 1;
+        }
+        // On a line: Φ0, with the branch's signs.
+        let on = [
+            start[0] + 1.0,
+            start[1] - arm.j1() / (arm.i2() * (m1_max + 1.0)),
+        ];
+        assert_eq!(
+            map.classify(on, 1e-9),
+            Some(Region::Phi0 { alpha: 0, beta: 1 })
+        );
+        assert_eq!(map.classify(start, 1e-9), Some(Region::Start));
+    }
+}
+
+fn grid_csv(threads: usize, arm: &Arm, n: usize) -> Vec<u8> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let map = RegionMap::trace(arm, [0.0, 0.0], &TraceOptions::default()).unwrap();
+        let sweep = map::sweep(
+            &map,
+            &SweepOptions {
+                grid: n,
+                ..Default::default()
+            },
+            &|| {},
+        );
+        let mut out = regionmap::io::grid_csv(&sweep);
+        out.extend(regionmap::io::boundary_csv(&map.boundary));
+        out
+    })
+}
+
+#[test]
+fn thread_count_does_not_change_the_csv() {
+    let arm = Arm::paper().with_l(0.5).unwrap();
+    let one = grid_csv(1, &arm, 15);
+    assert_eq!(one, grid_csv(2, &arm, 15));
+    assert_eq!(one, grid_csv(3, &arm, 15));
+}
+
+/// Reads the grid CSV back with a plain parser and re-simulates rows from their times.
+#[test]
+fn grid_rows_re_simulate_to_their_targets() {
+    let arm = Arm::paper();
+    let text = String::from_utf8(grid_csv(2, &arm, 21)).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header, regionmap::io::GRID_HEADER);
+    let rows: Vec<Vec<&str>> = lines
+        .take(21 * 21)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 441);
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let mut checked = 0;
+    for row in rows.iter().step_by(7) {
+        assert!(!row.iter().any(|f| f.contains("NaN") || f.contains("inf")));
+        assert_eq!(row[col("status")], "ok", "{row:?}");
+        if row[col("region")] == "start" {
+            continue;
+        }
+        let f = |name: &str| row[col(name)].parse::<f64>().unwrap();
+        let kind = if row[col("one_switch_control")] == "1" {
+            OneSwitch::M1
+        } else {
+            OneSwitch::M2
+        };
+        let mode = Mode::new(
+            kind,
+            row[col("alpha")].parse().unwrap(),
+            row[col("beta")].parse().unwrap(),
+        );
+        let t = SwitchTimes {
+            t1: f("t1"),
+            t2: f("t2"),
+            t3: f("t3"),
+            t_final: f("T"),
+        };
+        let target = [f("phi1_T"), f("phi2_T")];
+        let x = integrate::final_state(
+            &arm,
+            [0.0; 4],
+            &mode.relay(&arm, t).unwrap(),
+            Tolerance::uniform(1e-13),
+        )
+        .unwrap();
+        let r = [x[0] - target[0], x[1], x[2] - target[1], x[3]];
+        assert!(r.iter().all(|v| v.abs() < 1e-8), "{row:?}: {r:?}");
+        checked += 1;
+    }
+    assert!(checked >= 50);
+}
+
+#[test]
+fn map_classification_picks_the_solvable_kind_at_l_0_5() {
+    // NOTES: l = 0.5, target (1, 2): the best three-switch control takes T ≈ 2.1317.
+    let arm = Arm::paper().with_l(0.5).unwrap();
+    let map = RegionMap::trace(
+        &arm,
+        [0.0, 0.0],
+        &TraceOptions {
+            extent: 2.5,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let a = map::solve_target(&map, [1.0, 2.0], 1e-9, &Default::default());
+    let best = a.best().expect("converged");
+    assert!(!a.fell_back);
+    assert!(
+        (best.times.t_final - 2.1317).abs() < 1e-4,
+        "{}",
+        best.times.t_final
+    );
+    let e = Endpoints::from_origin([1.0, 2.0]);
+    let r = regionmap::solve::residual(&arm, &e, best.mode, best.times, Tolerance::uniform(1e-14))
+        .unwrap();
+    assert!(r <= 1e-10);
+}
