@@ -49,8 +49,53 @@ pub enum Command {
     Solve(SolveArgs),
     /// Trace the boundary Φ0(l) only (semi-inverse method) and write its CSV.
     Boundary(BoundaryArgs),
-    /// Classify and solve a grid of targets and write its CSV.
+    /// Classify and solve a grid of targets and write its CSV (and a T-map with --out).
     Sweep(SweepArgs),
+    /// Fig. 3: time histories of the best three-switch control for one target.
+    Trajectory(TrajectoryArgs),
+    /// The moving arm in the plane for one target (still image or animated GIF).
+    Arm(ArmArgs),
+}
+
+/// `regionmap trajectory`.
+#[derive(Debug, Args)]
+pub struct TrajectoryArgs {
+    /// Target configuration φ1ᵀ,φ2ᵀ in radians (at rest).
+    #[arg(long, value_name = "PHI1,PHI2", value_parser = parse_pair, allow_hyphen_values = true)]
+    pub target: [f64; 2],
+    /// The figure, .svg or .png.
+    #[arg(long, value_name = "FIG.svg|FIG.png")]
+    pub out: PathBuf,
+    /// Samples t,phi1,dphi1,phi2,dphi2,M1,M2 at the step --dt (and at every switching
+    /// instant and T); in s, rad/s and N·m with --params.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// Sample step of the CSV, in the output time unit (s with --params).
+    #[arg(long, default_value_t = 0.01, allow_hyphen_values = true)]
+    pub dt: f64,
+    /// The arm and the start.
+    #[command(flatten)]
+    pub model: ModelArgs,
+}
+
+/// `regionmap arm`.
+#[derive(Debug, Args)]
+pub struct ArmArgs {
+    /// Target configuration φ1ᵀ,φ2ᵀ in radians (at rest).
+    #[arg(long, value_name = "PHI1,PHI2", value_parser = parse_pair, allow_hyphen_values = true)]
+    pub target: [f64; 2],
+    /// The figure: .svg or .png (a still with the instants), .gif (an animation).
+    #[arg(long, value_name = "ARM.svg|ARM.png|ARM.gif")]
+    pub out: PathBuf,
+    /// Number of evenly spaced instants drawn (start and target included), 2 to 100.
+    #[arg(long, default_value_t = 14)]
+    pub instants: usize,
+    /// Length of link 2 (O2 to the gripper) over L1; for drawing only.
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+    pub l2: f64,
+    /// The arm and the start.
+    #[command(flatten)]
+    pub model: ModelArgs,
 }
 
 /// The box and the grid.
@@ -110,6 +155,9 @@ pub struct SweepArgs {
     /// Grid CSV to write.
     #[arg(long, value_name = "FILE")]
     pub csv: PathBuf,
+    /// Also draw T over the grid as a heatmap (.svg or .png).
+    #[arg(long, value_name = "TMAP.svg|TMAP.png")]
+    pub out: Option<PathBuf>,
     /// The grid.
     #[command(flatten)]
     pub grid: GridArgs,
@@ -325,22 +373,7 @@ fn run_solve(a: &SolveArgs) -> Result<u8, CliError> {
         max_iter: a.max_iter,
         ..SolverOptions::default()
     };
-    // Classify by Φ0(l), traced over a box just large enough for start and target.
-    let reach = e
-        .start
-        .iter()
-        .chain(&e.target)
-        .fold(0.0f64, |m, v| m.max(v.abs()));
-    let topts = trace_options(1.05 * reach + 0.1, tol);
-    let answer = match RegionMap::trace(&arm, e.start, &topts) {
-        Ok(map) => map::solve_target(&map, e.target, SweepOptions::default().on_tol, &opts),
-        Err(err) => {
-            eprintln!(
-                "note: region map unavailable ({err}); using the closed-form regions of section 2"
-            );
-            solve::solve(&arm, &e, &opts)
-        }
-    };
+    let answer = answer_for(&arm, &e, &opts);
     if a.json {
         let v = io::answer_json(&answer, scale);
         println!("{}", serde_json::to_string_pretty(&v).expect("JSON"));
@@ -360,6 +393,8 @@ pub fn run(cli: Cli) -> Result<u8, CliError> {
         Some(Command::Solve(a)) => run_solve(a),
         Some(Command::Boundary(a)) => run_boundary(a),
         Some(Command::Sweep(a)) => run_sweep(a),
+        Some(Command::Trajectory(a)) => run_trajectory(a),
+        Some(Command::Arm(a)) => run_arm(a),
         None => run_map(&cli.map),
     }
 }
@@ -403,7 +438,19 @@ fn check_output(flag: &str, path: &Path) -> Result<(), CliError> {
             path.display()
         )));
     }
-    Ok(())
+    // Probe: can a file be created in that folder?
+    let probe = dir.join(format!(".regionmap-probe-{}", std::process::id()));
+    match std::fs::File::create(&probe) {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) => Err(CliError::usage(format!(
+            "{flag} {}: cannot write in {}: {e}",
+            path.display(),
+            dir.display()
+        ))),
+    }
 }
 
 fn check_start(start: [f64; 2], extent: f64) -> Result<(), CliError> {
@@ -418,10 +465,15 @@ fn check_start(start: [f64; 2], extent: f64) -> Result<(), CliError> {
 }
 
 fn write(flag: &str, path: &Path, bytes: &[u8]) -> Result<(), CliError> {
-    io::write_atomic(path, bytes).map_err(|e| CliError {
+    io::write_atomic(path, bytes)
+        .map_err(|e| CliError::usage(format!("{flag} {}: cannot write: {e}", path.display())))
+}
+
+fn render_error(e: plot::PlotError) -> CliError {
+    CliError {
         code: EXIT_NO_SOLUTION,
-        message: format!("{flag} {}: cannot write: {e}", path.display()),
-    })
+        message: e.to_string(),
+    }
 }
 
 fn trace_options(extent: f64, tol: Tolerance) -> TraceOptions {
@@ -513,15 +565,308 @@ fn run_boundary(a: &BoundaryArgs) -> Result<u8, CliError> {
 }
 
 fn run_sweep(a: &SweepArgs) -> Result<u8, CliError> {
-    let (arm, _, tol) = resolve_model(&a.model)?;
+    let (arm, scale, tol) = resolve_model(&a.model)?;
     check_grid(&a.grid)?;
     check_output("--csv", &a.csv)?;
+    let format = match &a.out {
+        Some(out) => {
+            check_output("--out", out)?;
+            Some(
+                plot::Format::from_path(out, false)
+                    .map_err(|e| CliError::usage(format!("--out {e}")))?,
+            )
+        }
+        None => None,
+    };
     check_start(a.model.from, a.grid.extent)?;
     let map = build_map(&arm, a.model.from, &trace_options(a.grid.extent, tol))?;
     let sweep = run_sweep_on(&map, &a.grid, tol);
+    if let (Some(out), Some(format)) = (&a.out, format) {
+        let fig = tmap(&map, &sweep, scale);
+        write(
+            "--out",
+            out,
+            &plot::render(&fig, format).map_err(render_error)?,
+        )?;
+        eprintln!("wrote {}", out.display());
+    }
     write("--csv", &a.csv, &io::grid_csv(&sweep))?;
     eprintln!("{}", summary(&sweep));
     eprintln!("wrote {}", a.csv.display());
+    Ok(0)
+}
+
+/// The T-map of a sweep (seconds with a scale).
+pub fn tmap<'a>(map: &'a RegionMap, sweep: &Sweep, scale: Option<Scale>) -> plot::Heatmap<'a> {
+    let f = scale.map_or(1.0, |s| s.time);
+    let arm = map.boundary.arm;
+    plot::Heatmap {
+        n: sweep.n,
+        extent: sweep.extent,
+        values: sweep
+            .points
+            .iter()
+            .map(|p| {
+                p.answer
+                    .as_ref()
+                    .and_then(|a| a.best())
+                    .map(|s| s.times.t_final * f)
+            })
+            .collect(),
+        boundary: &map.boundary,
+        title: format!(
+            "T of the fastest three-switch control: l = {}, I1 = {:.4}, I2 = {:.4}, M1⁰/M2⁰ = {}",
+            arm.l(),
+            arm.i1(),
+            arm.i2(),
+            arm.m1_max()
+        ),
+        bar_label: if scale.is_some() {
+            "T, s".into()
+        } else {
+            "T".into()
+        },
+        missing_label: "no solution".into(),
+    }
+}
+
+/// One target, classified by Φ0(l) traced over a box just large enough for the start
+/// and the target (the closed-form regions if the map cannot be built).
+fn answer_for(arm: &Arm, e: &Endpoints, opts: &SolverOptions) -> Answer {
+    let reach = e
+        .start
+        .iter()
+        .chain(&e.target)
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    match RegionMap::trace(arm, e.start, &trace_options(1.05 * reach + 0.1, opts.tol)) {
+        Ok(map) => map::solve_target(&map, e.target, SweepOptions::default().on_tol, opts),
+        Err(err) => {
+            eprintln!(
+                "note: region map unavailable ({err}); using the closed-form regions of section 2"
+            );
+            solve::solve(arm, e, opts)
+        }
+    }
+}
+
+/// The best three-switch solution for one target.
+fn solve_one(
+    model: &ModelArgs,
+    target: [f64; 2],
+) -> Result<
+    (
+        Arm,
+        Option<Scale>,
+        Tolerance,
+        solve::ModeSolution,
+        Endpoints,
+    ),
+    CliError,
+> {
+    let (arm, scale, tol) = resolve_model(model)?;
+    let e = Endpoints {
+        start: model.from,
+        target,
+    };
+    e.validate().map_err(model_error)?;
+    let opts = SolverOptions {
+        tol,
+        ..SolverOptions::default()
+    };
+    let answer = answer_for(&arm, &e, &opts);
+    let best = *answer.best().ok_or_else(|| CliError {
+        code: EXIT_NO_SOLUTION,
+        message: format!(
+            "no three-switch mode converged for target ({}, {}); `regionmap solve` lists the reasons",
+            target[0], target[1]
+        ),
+    })?;
+    Ok((arm, scale, tol, best, e))
+}
+
+/// Samples in absolute angles (the solver works in the rotated frame of (1.6)).
+fn absolute(
+    mut samples: Vec<crate::integrate::Sample>,
+    start: [f64; 2],
+) -> Vec<crate::integrate::Sample> {
+    for s in &mut samples {
+        s.x[0] += start[0];
+        s.x[2] += start[0];
+    }
+    samples
+}
+
+fn instants(best: &solve::ModeSolution) -> Vec<(String, f64)> {
+    let t = best.times;
+    let (once, twice) = match best.mode.kind {
+        OneSwitch::M1 => ("M1", "M2"),
+        OneSwitch::M2 => ("M2", "M1"),
+    };
+    vec![
+        (format!("t1 ({once})"), t.t1),
+        (format!("t2 ({twice})"), t.t2),
+        (format!("t3 ({twice})"), t.t3),
+    ]
+}
+
+fn check_dt(dt: f64) -> Result<(), CliError> {
+    if dt.is_finite() && dt > 0.0 {
+        Ok(())
+    } else {
+        Err(CliError::usage(format!(
+            "--dt = {dt}: must be finite and positive"
+        )))
+    }
+}
+
+fn run_trajectory(a: &TrajectoryArgs) -> Result<u8, CliError> {
+    let format = plot::Format::from_path(&a.out, false)
+        .map_err(|e| CliError::usage(format!("--out {e}")))?;
+    check_output("--out", &a.out)?;
+    if let Some(csv) = &a.csv {
+        check_output("--csv", csv)?;
+    }
+    check_dt(a.dt)?;
+    let (arm, scale, tol, best, e) = solve_one(&a.model, a.target)?;
+    let u = best
+        .mode
+        .relay(&arm, best.times)
+        .expect("solved times are feasible");
+    let t_unit = scale.map_or(1.0, |s| s.time);
+    let dt = a.dt / t_unit;
+    if best.times.t_final / dt > 1e7 {
+        return Err(CliError::usage(format!(
+            "--dt = {}: more than 10⁷ samples",
+            a.dt
+        )));
+    }
+    let sim = |step: f64| {
+        crate::integrate::samples(&arm, e.x0(), &u, step, tol)
+            .map(|s| absolute(s, e.start))
+            .map_err(|err| CliError {
+                code: EXIT_NO_SOLUTION,
+                message: format!("simulation failed: {err}"),
+            })
+    };
+    let dense = sim(best.times.t_final / 600.0)?;
+    let units = match scale {
+        Some(s) => plot::Units {
+            time: s.time,
+            torque: s.torque,
+            si: true,
+        },
+        None => plot::Units::DIMENSIONLESS,
+    };
+    let fig = plot::Fig3 {
+        samples: &dense,
+        control: &u,
+        instants: instants(&best),
+        title: format!(
+            "Target ({}, {}): mode {}, T = {:.6}{}  (l = {}, M1⁰/M2⁰ = {})",
+            a.target[0],
+            a.target[1],
+            best.mode,
+            best.times.t_final * t_unit,
+            if scale.is_some() { " s" } else { "" },
+            arm.l(),
+            arm.m1_max()
+        ),
+        units,
+    };
+    let bytes = plot::render(&fig, format).map_err(render_error)?;
+    if let Some(csv) = &a.csv {
+        let rows = sim(dt)?;
+        write(
+            "--csv",
+            csv,
+            &io::trajectory_csv(&rows, units.time, units.torque),
+        )?;
+        eprintln!("wrote {}", csv.display());
+    }
+    write("--out", &a.out, &bytes)?;
+    eprintln!("wrote {}", a.out.display());
+    Ok(0)
+}
+
+fn run_arm(a: &ArmArgs) -> Result<u8, CliError> {
+    let format =
+        plot::Format::from_path(&a.out, true).map_err(|e| CliError::usage(format!("--out {e}")))?;
+    check_output("--out", &a.out)?;
+    if !(2..=100).contains(&a.instants) {
+        return Err(CliError::usage(format!(
+            "--instants = {}: must be between 2 and 100",
+            a.instants
+        )));
+    }
+    if !(a.l2.is_finite() && a.l2 > 0.0) {
+        return Err(CliError::usage(format!(
+            "--l2 = {}: must be finite and positive",
+            a.l2
+        )));
+    }
+    let (arm, scale, tol, best, e) = solve_one(&a.model, a.target)?;
+    let u = best
+        .mode
+        .relay(&arm, best.times)
+        .expect("solved times are feasible");
+    let frames = 60usize;
+    let samples = crate::integrate::samples(
+        &arm,
+        e.x0(),
+        &u,
+        best.times.t_final / (frames - 1) as f64,
+        tol,
+    )
+    .map(|s| absolute(s, e.start))
+    .map_err(|err| CliError {
+        code: EXIT_NO_SOLUTION,
+        message: format!("simulation failed: {err}"),
+    })?;
+    let (len, unit) = match (&a.model.params, scale) {
+        (Some(path), Some(_)) => (
+            io::read_params(path)
+                .map(|si| si.link1_length)
+                .unwrap_or(1.0),
+            "m",
+        ),
+        _ => (1.0, "L1"),
+    };
+    let geometry = plot::Geometry {
+        link1: len,
+        link2: a.l2 * len,
+        com: arm.l() * len,
+        unit,
+    };
+    let title = format!(
+        "Target ({}, {}): mode {}, T = {:.4}  (l = {}, L2/L1 = {})",
+        a.target[0],
+        a.target[1],
+        best.mode,
+        best.times.t_final,
+        arm.l(),
+        a.l2
+    );
+    let fig = plot::ArmFigure {
+        samples: &samples,
+        geometry,
+        instants: a.instants,
+        title,
+        frame: None,
+    };
+    let bytes = match format {
+        plot::Format::Gif => {
+            let frames: Vec<plot::ArmFigure> = (0..samples.len())
+                .map(|k| plot::ArmFigure {
+                    frame: Some(k),
+                    ..fig.clone()
+                })
+                .collect();
+            plot::animate(&frames, 80).map_err(render_error)?
+        }
+        _ => plot::render(&fig, format).map_err(render_error)?,
+    };
+    write("--out", &a.out, &bytes)?;
+    eprintln!("wrote {}", a.out.display());
     Ok(0)
 }
 
@@ -538,7 +883,7 @@ fn run_map(a: &MapArgs) -> Result<u8, CliError> {
     let clock = std::time::Instant::now();
     let out = a.out.clone().expect("required by clap");
     let format =
-        plot::Format::from_path(&out).map_err(|e| CliError::usage(format!("--out {e}")))?;
+        plot::Format::from_path(&out, false).map_err(|e| CliError::usage(format!("--out {e}")))?;
     let (arm, _, tol) = resolve_model(&a.model)?;
     check_grid(&a.grid)?;
     let csv_path = a.csv.clone().unwrap_or_else(|| beside(&out, ".csv"));
@@ -564,10 +909,7 @@ fn run_map(a: &MapArgs) -> Result<u8, CliError> {
         linear: linear.as_ref(),
         sweep: Some(&sweep),
     };
-    let bytes = plot::render(&fig, format).map_err(|e| CliError {
-        code: EXIT_NO_SOLUTION,
-        message: e.to_string(),
-    })?;
+    let bytes = plot::render(&fig, format).map_err(render_error)?;
     write("--csv", &csv_path, &io::grid_csv(&sweep))?;
     write(
         "--boundary-csv",

@@ -331,3 +331,30 @@ pub fn boundary_csv(boundary: &Boundary) -> Vec<u8> {
     }
     w.into_inner().expect("in memory")
 }
+
+/// Header of the trajectory CSV.
+pub const TRAJECTORY_HEADER: [&str; 7] = ["t", "phi1", "dphi1", "phi2", "dphi2", "M1", "M2"];
+
+/// The trajectory CSV: one row per sample; time and velocities divided/multiplied by
+/// `time_unit` (seconds per unit), torques by `torque_unit` (N·m per unit).
+pub fn trajectory_csv(
+    samples: &[crate::integrate::Sample],
+    time_unit: f64,
+    torque_unit: f64,
+) -> Vec<u8> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(TRAJECTORY_HEADER).expect("in memory");
+    for s in samples {
+        w.write_record([
+            num(s.t * time_unit),
+            num(s.x[0]),
+            num(s.x[1] / time_unit),
+            num(s.x[2]),
+            num(s.x[3] / time_unit),
+            num(s.m[0] * torque_unit),
+            num(s.m[1] * torque_unit),
+        ])
+        .expect("in memory");
+    }
+    w.into_inner().expect("in memory")
+}

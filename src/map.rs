@@ -530,9 +530,13 @@ pub fn sweep(map: &RegionMap, opts: &SweepOptions, tick: &(dyn Fn() + Sync)) -> 
     }
 }
 
-/// Repair passes: a mode of the region's kind that failed at a point is tried again from
-/// every neighbour that solved it, until a pass changes nothing (at most 4 passes). Each
-/// pass reads only the previous pass's results, so the outcome is thread-independent.
+/// Repair passes. A mode of the region's kind is solved again at a point from every
+/// neighbour whose solution of the same mode is markedly faster (by more than
+/// [`DESCENT_GAP`]), or from every neighbour that solved it when it failed here; the
+/// faster result is kept. A mode can have several solution families, and this lets the
+/// faster family spread across the grid. Passes repeat until one changes nothing (at most
+/// 64). Each pass reads only the previous pass's results, so the outcome does not depend
+/// on the number of threads.
 fn repair(
     map: &RegionMap,
     opts: &SweepOptions,
@@ -546,46 +550,67 @@ fn repair(
         path_halvings: 1,
         ..opts.solver
     };
-    for _ in 0..4 {
+    let t_of = |a: &Answer, mode: Mode| {
+        a.candidates
+            .iter()
+            .find(|c| c.mode == mode)
+            .and_then(|c| c.outcome.as_ref().ok())
+            .map(|s| s.times)
+    };
+    // Only points next to a change of the previous pass can improve.
+    let mut dirty = vec![true; n * n];
+    for _ in 0..64 {
         let updates: Vec<(usize, Answer)> = (0..n * n)
             .into_par_iter()
             .filter_map(|k| {
+                if !dirty[k] {
+                    return None;
+                }
                 let a = answers[k].as_ref()?;
                 let kind = a.region.kind()?;
                 let (i, j) = (k % n, k / n);
-                let target = [xs[i], xs[j]];
-                let e = Endpoints { start, target };
+                let e = Endpoints {
+                    start,
+                    target: [xs[i], xs[j]],
+                };
                 let mut changed = a.clone();
                 let mut any = false;
                 for c in changed
                     .candidates
                     .iter_mut()
-                    .filter(|c| c.outcome.is_err() && c.mode.kind == kind)
+                    .filter(|c| c.mode.kind == kind)
                 {
-                    let seeds: Vec<Seed> = all_neighbours(i, j, n)
+                    let own = c
+                        .outcome
+                        .as_ref()
+                        .map_or(f64::INFINITY, |s| s.times.t_final);
+                    let mut seeds: Vec<(f64, Seed)> = all_neighbours(i, j, n)
                         .into_iter()
                         .filter_map(|nk| {
-                            let s = answers[nk]
-                                .as_ref()?
-                                .candidates
-                                .iter()
-                                .find(|d| d.mode == c.mode)?
-                                .outcome
-                                .as_ref()
-                                .ok()?;
-                            Some(Seed {
-                                target: [xs[nk % n], xs[nk / n]],
-                                times: s.times,
-                            })
+                            let na = answers[nk].as_ref()?;
+                            if na.region != a.region {
+                                return None;
+                            }
+                            let t = t_of(na, c.mode)?;
+                            (t.t_final < own * (1.0 - DESCENT_GAP)).then_some((
+                                t.t_final,
+                                Seed {
+                                    target: [xs[nk % n], xs[nk / n]],
+                                    times: t,
+                                },
+                            ))
                         })
-                        .take(3)
                         .collect();
                     if seeds.is_empty() {
                         continue;
                     }
+                    seeds.sort_by(|p, q| p.0.total_cmp(&q.0));
+                    let seeds: Vec<Seed> = seeds.into_iter().take(3).map(|(_, s)| s).collect();
                     if let Ok(s) = solve::solve_from_seeds(&arm, &e, c.mode, &seeds, &quick) {
-                        c.outcome = Ok(s);
-                        any = true;
+                        if s.times.t_final < own - 1e-9 {
+                            c.outcome = Ok(s);
+                            any = true;
+                        }
                     }
                 }
                 any.then(|| {
@@ -597,11 +622,19 @@ fn repair(
         if updates.is_empty() {
             return;
         }
+        dirty.iter_mut().for_each(|d| *d = false);
         for (k, a) in updates {
             answers[k] = Some(a);
+            for nk in all_neighbours(k % n, k / n, n) {
+                dirty[nk] = true;
+            }
         }
     }
 }
+
+/// Relative gap in T above which a neighbour's solution is tried as a seed in the
+/// repair passes (the smooth change of T between grid points is far smaller).
+pub const DESCENT_GAP: f64 = 0.05;
 
 /// Continuation in `l` for the modes of the region's kind still unsolved after the
 /// repair passes (a second solution family of a mode may exist beside the one the

@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Regenerates the full-size figures under output/ that the README shows.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --release
+rm_csv() { rm -f output/*.csv; }
+B=target/release/regionmap
+$B --l 0.2 --out output/fig2.svg --no-progress
+$B --l 0.2 --out output/fig2.png --no-progress
+$B --l 0.5 --out output/fig2-l0.5.png --no-progress
+$B trajectory --target 1,2 --out output/fig3.svg --csv output/fig3.csv
+$B trajectory --target 1,2 --out output/fig3.png
+$B arm --target 1,2 --out output/arm.svg
+$B arm --target 1,2 --out output/arm.png
+$B sweep --l 0.2 --csv output/tmap.csv --out output/tmap.png --no-progress
+$B sweep --l 0.5 --csv output/tmap-l0.5.csv --out output/tmap-l0.5.png --no-progress
+rm_csv  # the CSV files are not committed (see .gitignore); the figures are
+ls -l output/

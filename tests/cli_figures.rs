@@ -1,0 +1,233 @@
+//! The figure commands: trajectory (Fig. 3 and its CSV), arm, T-map; bad paths.
+
+use std::process::{Command, Output};
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_regionmap"))
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+fn params() -> String {
+    format!("{}/tests/data/paper-4.1.toml", env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn trajectory_csv_holds_the_switching_instants_and_ends_at_rest_on_target() {
+    let d = tempfile::tempdir().unwrap();
+    let fig = d.path().join("fig3.svg");
+    let csv = d.path().join("fig3.csv");
+    let o = run(&[
+        "trajectory",
+        "--target",
+        "1,2",
+        "--out",
+        fig.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+        "--dt",
+        "0.05",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(std::fs::read_to_string(&fig).unwrap().starts_with("<svg"));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next().unwrap(), "t,phi1,dphi1,phi2,dphi2,M1,M2");
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let ts: Vec<f64> = rows.iter().map(|r| r[0]).collect();
+    // NOTES (4.4): t1 = 1.073485, t2 = 0.957242, t3 = 1.941107, T = 2.146970.
+    for reference in [1.073485, 0.957242, 1.941107, 2.146970] {
+        assert!(
+            ts.iter().any(|t| (t - reference).abs() < 1e-6),
+            "instant {reference} missing"
+        );
+    }
+    assert!(ts.windows(2).all(|w| w[1] > w[0]));
+    assert!(
+        ts.iter()
+            .filter(|t| ((*t / 0.05).round() * 0.05 - *t).abs() < 1e-9)
+            .count()
+            >= 43
+    );
+    let last = rows.last().unwrap();
+    assert!(
+        (last[1] - 1.0).abs() < 1e-9
+            && last[2].abs() < 1e-9
+            && (last[3] - 2.0).abs() < 1e-9
+            && last[4].abs() < 1e-9,
+        "{last:?}"
+    );
+    // Torques at their limits: |M1| = 2, |M2| = 1 (dimensionless).
+    assert!(
+        rows.iter()
+            .all(|r| (r[5].abs() - 2.0).abs() < 1e-12 && (r[6].abs() - 1.0).abs() < 1e-12)
+    );
+}
+
+#[test]
+fn trajectory_in_si_units_with_params() {
+    let d = tempfile::tempdir().unwrap();
+    let fig = d.path().join("fig3.png");
+    let csv = d.path().join("fig3.csv");
+    let o = run(&[
+        "trajectory",
+        "--target",
+        "1,2",
+        "--params",
+        &params(),
+        "--out",
+        fig.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+        "--dt",
+        "0.1",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let last: Vec<f64> = text
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    // T = 2.146970 · √10 s (NOTES, erratum 1); torques in N·m: |M1| = 2, |M2| = 1.
+    assert!(
+        (last[0] - 2.146970 * 10f64.sqrt()).abs() < 1e-5,
+        "{}",
+        last[0]
+    );
+    assert!((last[5].abs() - 2.0).abs() < 1e-12 && (last[6].abs() - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn arm_still_and_animation() {
+    let d = tempfile::tempdir().unwrap();
+    for name in ["arm.svg", "arm.png", "arm.gif"] {
+        let out = d.path().join(name);
+        let o = run(&[
+            "arm",
+            "--target",
+            "1,2",
+            "--out",
+            out.to_str().unwrap(),
+            "--instants",
+            "8",
+        ]);
+        assert!(
+            o.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let bytes = std::fs::read(&out).unwrap();
+        match name {
+            "arm.gif" => assert_eq!(&bytes[..6], b"GIF89a"),
+            "arm.png" => assert_eq!(&bytes[..4], b"\x89PNG"),
+            _ => assert!(bytes.starts_with(b"<svg")),
+        }
+    }
+}
+
+#[test]
+fn sweep_draws_a_t_map() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("tmap.png");
+    let csv = d.path().join("t.csv");
+    let o = run(&[
+        "sweep",
+        "--grid",
+        "9",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(&std::fs::read(&out).unwrap()[..4], b"\x89PNG");
+}
+
+#[test]
+fn bad_figure_paths_exit_2_naming_the_path() {
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["trajectory", "--target", "1,2", "--out", "f3.jpg"],
+            "f3.jpg",
+        ),
+        (
+            vec![
+                "trajectory",
+                "--target",
+                "1,2",
+                "--out",
+                "/proc/regionmap-f3.svg",
+            ],
+            "/proc/regionmap-f3.svg",
+        ),
+        (
+            vec![
+                "trajectory",
+                "--target",
+                "1,2",
+                "--out",
+                "/nonexistent/f3.svg",
+            ],
+            "/nonexistent/f3.svg",
+        ),
+        (
+            vec![
+                "trajectory",
+                "--target",
+                "1,2",
+                "--out",
+                "f.svg",
+                "--dt",
+                "0",
+            ],
+            "--dt",
+        ),
+        (
+            vec!["arm", "--target", "1,2", "--out", "arm.bmp"],
+            "arm.bmp",
+        ),
+        (
+            vec!["arm", "--target", "1,2", "--out", "/proc/regionmap-arm.png"],
+            "/proc/regionmap-arm.png",
+        ),
+        (
+            vec!["arm", "--target", "1,2", "--out", "a.png", "--l2", "-1"],
+            "--l2",
+        ),
+        (
+            vec![
+                "arm",
+                "--target",
+                "1,2",
+                "--out",
+                "a.png",
+                "--instants",
+                "1",
+            ],
+            "--instants",
+        ),
+        (
+            vec!["sweep", "--csv", "t.csv", "--out", "tmap.gif"],
+            "tmap.gif",
+        ),
+        (
+            vec!["--out", "/proc/regionmap-fig2.svg"],
+            "/proc/regionmap-fig2.svg",
+        ),
+    ];
+    for (args, name) in cases {
+        let o = run(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(name), "{args:?} does not name {name}: {err}");
+    }
+    for f in ["f.svg", "a.png", "t.csv"] {
+        assert!(!std::path::Path::new(f).exists(), "{f} written");
+    }
+}
