@@ -469,6 +469,12 @@ fn write(flag: &str, path: &Path, bytes: &[u8]) -> Result<(), CliError> {
         .map_err(|e| CliError::usage(format!("{flag} {}: cannot write: {e}", path.display())))
 }
 
+/// The grid CSV, streamed to its file atomically.
+fn write_grid(flag: &str, path: &Path, sweep: &Sweep) -> Result<(), CliError> {
+    io::write_atomic_with(path, |w| io::write_grid_csv(sweep, w))
+        .map_err(|e| CliError::usage(format!("{flag} {}: cannot write: {e}", path.display())))
+}
+
 fn render_error(e: plot::PlotError) -> CliError {
     CliError {
         code: EXIT_NO_SOLUTION,
@@ -590,7 +596,7 @@ fn run_sweep(a: &SweepArgs) -> Result<u8, CliError> {
         )?;
         eprintln!("wrote {}", out.display());
     }
-    write("--csv", &a.csv, &io::grid_csv(&sweep))?;
+    write_grid("--csv", &a.csv, &sweep)?;
     eprintln!("{}", summary(&sweep));
     eprintln!("wrote {}", a.csv.display());
     Ok(0)
@@ -674,7 +680,7 @@ fn solve_one(
         ..SolverOptions::default()
     };
     let answer = answer_for(&arm, &e, &opts);
-    let best = *answer.best().ok_or_else(|| CliError {
+    let best = answer.best().cloned().ok_or_else(|| CliError {
         code: EXIT_NO_SOLUTION,
         message: format!(
             "no three-switch mode converged for target ({}, {}); `regionmap solve` lists the reasons",
@@ -910,7 +916,7 @@ fn run_map(a: &MapArgs) -> Result<u8, CliError> {
         sweep: Some(&sweep),
     };
     let bytes = plot::render(&fig, format).map_err(render_error)?;
-    write("--csv", &csv_path, &io::grid_csv(&sweep))?;
+    write_grid("--csv", &csv_path, &sweep)?;
     write(
         "--boundary-csv",
         &bcsv_path,

@@ -221,6 +221,14 @@ pub fn answer_json(answer: &Answer, scale: Option<Scale>) -> Value {
 /// Writes `bytes` to `path` atomically: a temporary file beside it, flushed, then
 /// renamed over `path`. An interrupted run leaves no partial file under `path`.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    write_atomic_with(path, |w| w.write_all(bytes))
+}
+
+/// [`write_atomic`] for content produced by `fill` into a buffered writer.
+pub fn write_atomic_with(
+    path: &Path,
+    fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> std::io::Result<()> {
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_owned(),
         _ => PathBuf::from("."),
@@ -231,8 +239,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         .unwrap_or_else(|| "out".into());
     let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
     let result = (|| {
-        let mut f = fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
+        let mut f = std::io::BufWriter::new(fs::File::create(&tmp)?);
+        fill(&mut f)?;
+        let f = f.into_inner().map_err(|e| e.into_error())?;
         f.sync_all()?;
         fs::rename(&tmp, path)
     })();
@@ -276,8 +285,15 @@ pub const BOUNDARY_HEADER: [&str; 7] = [
 /// The grid CSV: one row per grid point (row-major in φ2ᵀ, then φ1ᵀ), empty fields
 /// where there is no value.
 pub fn grid_csv(sweep: &Sweep) -> Vec<u8> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record(GRID_HEADER).expect("in memory");
+    let mut out = Vec::new();
+    write_grid_csv(sweep, &mut out).expect("in memory");
+    out
+}
+
+/// [`grid_csv`] streamed to a writer.
+pub fn write_grid_csv<W: Write>(sweep: &Sweep, out: W) -> std::io::Result<()> {
+    let mut w = csv::Writer::from_writer(out);
+    w.write_record(GRID_HEADER)?;
     for p in &sweep.points {
         let best = p.answer.as_ref().and_then(|a| a.best());
         let region = p.region.map(|r| r.to_string()).unwrap_or_default();
@@ -305,10 +321,9 @@ pub fn grid_csv(sweep: &Sweep) -> Vec<u8> {
             opt(best.map(|s| s.residual)),
             p.status().to_string(),
             opt(p.t_other_beta()),
-        ])
-        .expect("in memory");
+        ])?;
     }
-    w.into_inner().expect("in memory")
+    w.flush()
 }
 
 /// The boundary CSV: one row per traced point, in order along each branch.

@@ -91,6 +91,28 @@ pub fn mode_times(arm: &Arm, d: [f64; 2], mode: Mode) -> SwitchTimes {
     }
 }
 
+/// A starting guess for `mode` at `l ≠ 0`: the closed form of section 2 for the arm
+/// with its mass matrix frozen at `δ̄`, the mean of `φ1 − φ2` at start and target.
+///
+/// With `D(δ̄)` constant, (1.1) without its velocity terms reads `S⁻¹ D φ'' = M`
+/// (`S = [[1, −1], [0, 1]]`), which is section 2 with `ψ → q1 = (J1 + l c) Δφ1 +
+/// (I2 + l c) Δφ2` and `I2 Δφ2 → q2 = l c Δφ1 + I2 Δφ2`. At `l = 0` it is [`mode_times`].
+pub fn frozen_guess(arm: &Arm, e: &Endpoints, mode: Mode) -> SwitchTimes {
+    let d = e.displacement();
+    if arm.l() == 0.0 {
+        return mode_times(arm, d, mode);
+    }
+    let x0 = e.x0();
+    let xt = e.x_target();
+    let c = (0.5 * ((x0[0] - x0[2]) + (xt[0] - xt[2]))).cos();
+    let lc = arm.l() * c;
+    let q1 = (arm.j1() + lc) * d[0] + (arm.i2() + lc) * d[1];
+    let q2 = lc * d[0] + arm.i2() * d[1];
+    // The equivalent section-2 problem: an arm with I1 = 0 whose ψ and I2 Δφ2 are q1, q2.
+    let equivalent = Arm::new(0.0, 1.0, 0.0, arm.m1_max()).expect("valid");
+    mode_times(&equivalent, [q1 - q2, q2], mode)
+}
+
 /// True when `mode` solves the linear problem exactly at `d` (its region and sign).
 pub fn exact(arm: &Arm, d: [f64; 2], mode: Mode) -> bool {
     let [ts1, ts2] = t_star(arm, d);

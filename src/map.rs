@@ -7,7 +7,8 @@
 //! between Φ0^(0,β) and Φ0^(1,β) is Φ2^(β) (M2 switches once, first sign (−1)^β), as in
 //! (2.7)–(2.9) at l = 0.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::OnceLock;
+use std::sync::atomic::{AtomicU8, Ordering};
 
 use rayon::prelude::*;
 use thiserror::Error;
@@ -250,12 +251,15 @@ impl RegionMap {
             return None;
         }
         if on_tol > 0.0 {
+            let near = |a: [f64; 2], b: [f64; 2]| {
+                p[0] >= a[0].min(b[0]) - on_tol
+                    && p[0] <= a[0].max(b[0]) + on_tol
+                    && p[1] >= a[1].min(b[1]) - on_tol
+                    && p[1] <= a[1].max(b[1]) + on_tol
+                    && dist_to_segment(p, a, b) <= on_tol
+            };
             for br in &self.boundary.branches {
-                if br
-                    .points
-                    .windows(2)
-                    .any(|w| dist_to_segment(p, w[0].phi, w[1].phi) <= on_tol)
-                {
+                if br.points.windows(2).any(|w| near(w[0].phi, w[1].phi)) {
                     return Some(Region::Phi0 {
                         alpha: br.mode.alpha,
                         beta: br.mode.beta,
@@ -288,7 +292,7 @@ impl RegionMap {
         for &bm in &poly.between {
             let br = self.boundary.branch(bm);
             for p in br.points.iter().skip(1) {
-                let d = (p.phi[0] - target[0]).hypot(p.phi[1] - target[1]);
+                let d = (p.phi[0] - target[0]).powi(2) + (p.phi[1] - target[1]).powi(2);
                 if best.as_ref().is_some_and(|(bd, _)| *bd <= d) {
                     continue;
                 }
@@ -321,13 +325,7 @@ impl RegionMap {
                         t_final: t,
                     },
                 };
-                best = Some((
-                    d,
-                    Seed {
-                        target: p.phi,
-                        times,
-                    },
-                ));
+                best = Some((d, Seed::guess(p.phi, times)));
             }
         }
         best.map(|(_, s)| vec![s]).unwrap_or_default()
@@ -349,10 +347,10 @@ pub fn solve_target(
     };
     match map.classify(target, on_tol) {
         Some(region) => solve::solve_in_region(&arm, &e, region, opts, |mode| {
-            let mut seeds = vec![Seed {
+            let mut seeds = vec![Seed::guess(
                 target,
-                times: crate::linear::mode_times(&arm, e.displacement(), mode),
-            }];
+                crate::linear::frozen_guess(&arm, &e, mode),
+            )];
             seeds.extend(map.boundary_seeds(region, mode, target));
             seeds
         }),
@@ -440,10 +438,11 @@ pub fn grid_coord(k: usize, n: usize, e: f64) -> f64 {
 
 /// Classifies and solves an `n × n` grid over the map's box, in parallel.
 ///
-/// Points are solved in waves of growing Chebyshev distance from the start's cell; a
-/// point is warm-started from solutions of the previous wave only (same mode, nearest
-/// first), and from the nearest boundary point. Results therefore do not depend on the
-/// number of threads. `tick` is called once per point (for a progress bar).
+/// Points are solved outward from the start's cell: a point is warm-started from its
+/// neighbours one ring (Chebyshev distance) closer to the start (same mode, edge
+/// neighbours first), or from the nearest boundary point, and is scheduled as soon as
+/// all those neighbours are done. What a point reads is fixed, so results do not depend
+/// on the number of threads. `tick` is called once per point (for a progress bar).
 pub fn sweep(map: &RegionMap, opts: &SweepOptions, tick: &(dyn Fn() + Sync)) -> Sweep {
     let n = opts.grid;
     let e = map.boundary.extent;
@@ -457,65 +456,68 @@ pub fn sweep(map: &RegionMap, opts: &SweepOptions, tick: &(dyn Fn() + Sync)) -> 
     };
     let (i0, j0) = (nearest(start[0]), nearest(start[1]));
     let ring = |i: usize, j: usize| (i as i64 - i0).abs().max((j as i64 - j0).abs());
-    let max_ring = (0..n)
-        .map(|k| (k as i64 - i0).abs().max((k as i64 - j0).abs()))
-        .max()
-        .unwrap_or(0);
-    let mut waves: Vec<Vec<usize>> = vec![Vec::new(); max_ring as usize + 1];
-    for j in 0..n {
-        for i in 0..n {
-            waves[ring(i, j) as usize].push(j * n + i);
-        }
-    }
     let regions: Vec<Option<Region>> = (0..n * n)
         .into_par_iter()
         .map(|k| map.classify([xs[k % n], xs[k / n]], opts.on_tol))
         .collect();
-    let mut answers: Vec<Option<Answer>> = vec![None; n * n];
-    let done = AtomicUsize::new(0);
-    for wave in &waves {
-        let solved: Vec<(usize, Option<Answer>)> = wave
-            .par_iter()
-            .map(|&k| {
-                let (i, j) = (k % n, k / n);
-                let target = [xs[i], xs[j]];
-                let answer = regions[k].map(|region| {
-                    let neighbours = inward_neighbours(i, j, i0, j0, n, ring(i, j));
-                    let e = Endpoints { start, target };
-                    solve::solve_in_region(&arm, &e, region, &opts.solver, |mode| {
-                        let mut seeds: Vec<Seed> = neighbours
+    // Each point waits for its inward neighbours (one ring closer to the start) and
+    // starts as soon as they are all done. Neighbour lists are computed when needed.
+    let parents_of = |k: usize| inward_neighbours(k % n, k / n, i0, j0, n, ring(k % n, k / n));
+    let pending: Vec<AtomicU8> = (0..n * n)
+        .map(|k| AtomicU8::new(parents_of(k).len() as u8))
+        .collect();
+    let answers: Vec<OnceLock<Option<Answer>>> = (0..n * n).map(|_| OnceLock::new()).collect();
+    let solve_point = |k: usize| -> Option<Answer> {
+        let (i, j) = (k % n, k / n);
+        let target = [xs[i], xs[j]];
+        regions[k].map(|region| {
+            let e = Endpoints { start, target };
+            solve::solve_in_region(&arm, &e, region, &opts.solver, |mode| {
+                let mut seeds: Vec<Seed> = parents_of(k)
+                    .iter()
+                    .filter_map(|&nk| {
+                        let a = answers[nk].get()?.as_ref()?;
+                        let s = a
+                            .candidates
                             .iter()
-                            .filter_map(|&nk| {
-                                let a = answers[nk].as_ref()?;
-                                let s = a
-                                    .candidates
-                                    .iter()
-                                    .find(|c| c.mode == mode)?
-                                    .outcome
-                                    .as_ref()
-                                    .ok()?;
-                                Some(Seed {
-                                    target: [xs[nk % n], xs[nk / n]],
-                                    times: s.times,
-                                })
-                            })
-                            .take(2)
-                            .collect();
-                        seeds.extend(map.boundary_seeds(region, mode, target));
-                        seeds
+                            .find(|c| c.mode == mode)?
+                            .outcome
+                            .as_ref()
+                            .ok()?;
+                        Some(Seed::from_solution([xs[nk % n], xs[nk / n]], s))
                     })
-                });
-                done.fetch_add(1, Ordering::Relaxed);
-                tick();
-                (k, answer)
+                    .take(2)
+                    .collect();
+                // The boundary only where no neighbour has solved this mode.
+                if seeds.is_empty() {
+                    seeds.extend(map.boundary_seeds(region, mode, target));
+                }
+                seeds
             })
-            .collect();
-        for (k, a) in solved {
-            answers[k] = a;
-        }
-    }
+        })
+    };
+    let children_of = |k: usize| outward_neighbours(k % n, k / n, i0, j0, n, ring(k % n, k / n));
+    let job = Job {
+        solve_point: &solve_point,
+        children_of: &children_of,
+        answers: &answers,
+        pending: &pending,
+        tick,
+    };
+    let root = (j0 as usize) * n + i0 as usize;
+    rayon::scope(|s| job.run(s, root));
+    let mut answers: Vec<Option<Answer>> = answers
+        .into_iter()
+        .map(|a| {
+            a.into_inner()
+                .expect("every point is reached from the start")
+        })
+        .collect();
     repair(map, opts, n, &xs, &mut answers);
     last_resort(map, opts, n, &xs, &mut answers);
+    for a in answers.iter_mut().flatten() {
+        a.forget_linearizations();
+    }
     let points = (0..n * n)
         .map(|k| GridPoint {
             phi: [xs[k % n], xs[k / n]],
@@ -550,12 +552,12 @@ fn repair(
         path_halvings: 1,
         ..opts.solver
     };
-    let t_of = |a: &Answer, mode: Mode| {
+    let solution_of = |a: &Answer, mode: Mode| {
         a.candidates
             .iter()
             .find(|c| c.mode == mode)
             .and_then(|c| c.outcome.as_ref().ok())
-            .map(|s| s.times)
+            .cloned()
     };
     // Only points next to a change of the previous pass can improve.
     let mut dirty = vec![true; n * n];
@@ -591,14 +593,13 @@ fn repair(
                             if na.region != a.region {
                                 return None;
                             }
-                            let t = t_of(na, c.mode)?;
-                            (t.t_final < own * (1.0 - DESCENT_GAP)).then_some((
-                                t.t_final,
-                                Seed {
-                                    target: [xs[nk % n], xs[nk / n]],
-                                    times: t,
-                                },
-                            ))
+                            let s = solution_of(na, c.mode)?;
+                            (s.times.t_final < own * (1.0 - DESCENT_GAP)).then(|| {
+                                (
+                                    s.times.t_final,
+                                    Seed::from_solution([xs[nk % n], xs[nk / n]], &s),
+                                )
+                            })
                         })
                         .collect();
                     if seeds.is_empty() {
@@ -693,6 +694,52 @@ fn all_neighbours(i: usize, j: usize, n: usize) -> Vec<usize> {
     }
     out.sort();
     out.into_iter().map(|(_, k)| k).collect()
+}
+
+/// The dependency-driven schedule of the sweep.
+struct Job<'a, F, G> {
+    solve_point: &'a F,
+    children_of: &'a G,
+    answers: &'a [OnceLock<Option<Answer>>],
+    pending: &'a [AtomicU8],
+    tick: &'a (dyn Fn() + Sync),
+}
+
+impl<'a, F, G> Job<'a, F, G>
+where
+    F: Fn(usize) -> Option<Answer> + Sync,
+    G: Fn(usize) -> Vec<usize> + Sync,
+{
+    /// Solves point `k`, then spawns every child whose parents are now all done.
+    fn run<'s>(&'s self, scope: &rayon::Scope<'s>, k: usize)
+    where
+        'a: 's,
+    {
+        let _ = self.answers[k].set((self.solve_point)(k));
+        (self.tick)();
+        for c in (self.children_of)(k) {
+            if self.pending[c].fetch_sub(1, Ordering::AcqRel) == 1 {
+                scope.spawn(move |s| self.run(s, c));
+            }
+        }
+    }
+}
+
+/// Grid neighbours of `(i, j)` one ring farther from `(i0, j0)`.
+fn outward_neighbours(i: usize, j: usize, i0: i64, j0: i64, n: usize, r: i64) -> Vec<usize> {
+    let mut out = Vec::with_capacity(8);
+    for dj in -1i64..=1 {
+        for di in -1i64..=1 {
+            let (a, b) = (i as i64 + di, j as i64 + dj);
+            if (di, dj) == (0, 0) || a < 0 || b < 0 || a >= n as i64 || b >= n as i64 {
+                continue;
+            }
+            if (a - i0).abs().max((b - j0).abs()) == r + 1 {
+                out.push(b as usize * n + a as usize);
+            }
+        }
+    }
+    out
 }
 
 /// Grid neighbours of `(i, j)` one ring closer to `(i0, j0)`, nearest first.

@@ -107,7 +107,7 @@ impl SolveFailure {
 }
 
 /// A converged three-switch solution.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ModeSolution {
     /// The mode.
     pub mode: Mode,
@@ -117,6 +117,9 @@ pub struct ModeSolution {
     pub residual: f64,
     /// Levenberg–Marquardt iterations (all continuation steps included).
     pub iterations: usize,
+    /// End state and Jacobian at the solution (a warm start for neighbours); boxed, and
+    /// dropped by the grid sweep once no neighbour needs it.
+    pub linearization: Option<Box<Linearization>>,
 }
 
 /// The unknowns `p` of a kind and the times they stand for.
@@ -230,6 +233,39 @@ fn on_bound(kind: OneSwitch, p: &Vector3<f64>) -> Option<&'static str> {
 struct Eval {
     r: [f64; 4],
     jac: [[f64; 3]; 4],
+    x_final: State,
+}
+
+impl Eval {
+    fn linearization(&self, times: SwitchTimes) -> Linearization {
+        Linearization {
+            times,
+            x_final: self.x_final,
+            jac: self.jac,
+        }
+    }
+}
+
+/// End state and Jacobian of (3.2) with respect to the unknowns of a mode, at given
+/// times: a solution's linearization, which warm-starts a neighbouring target without
+/// a new integration (the residual there is `x(T) − target`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Linearization {
+    /// The times it was computed at.
+    pub times: SwitchTimes,
+    /// `x(T)` in the rotated frame of (1.6).
+    pub x_final: State,
+    /// `∂x(T)/∂p`, `p = (t2, t3, T)` for (3.1)(1), `(t1, t2, T)` for (3.1)(2).
+    pub jac: [[f64; 3]; 4],
+}
+
+/// An iteration that converged.
+struct Converged {
+    times: SwitchTimes,
+    iterations: usize,
+    lin: Linearization,
+    /// `max |(3.2)|` when the last evaluation ran at the verification tolerance.
+    verified: Option<f64>,
 }
 
 fn max_abs(r: &[f64; 4]) -> f64 {
@@ -276,7 +312,33 @@ fn evaluate(
         }
     };
     let jac = std::array::from_fn(|i| [col[0][i], col[1][i], col[2][i]]);
-    Ok(Eval { r, jac })
+    Ok(Eval {
+        r,
+        jac,
+        x_final: s.x_final,
+    })
+}
+
+/// The state alone at `p` (tight evaluations near the root), keeping the Jacobian of
+/// `jac_from`: the next step, if one is needed, is a chord step.
+fn evaluate_state(
+    arm: &Arm,
+    x0: State,
+    target: &State,
+    mode: Mode,
+    p: &Vector3<f64>,
+    jac_from: &Eval,
+    tol: Tolerance,
+) -> Result<Eval, IntegrationError> {
+    let u = mode
+        .relay(arm, times_of(mode.kind, p))
+        .expect("projected times are feasible");
+    let x = integrate::final_state(arm, x0, &u, tol)?;
+    Ok(Eval {
+        r: residual_vec(&x, target),
+        jac: jac_from.jac,
+        x_final: x,
+    })
 }
 
 /// Residual `max |(3.2)|` of mode `mode` with times `t`, simulated at `tol`.
@@ -303,35 +365,84 @@ pub fn verification_tol(tol: Tolerance) -> Tolerance {
     }
 }
 
-/// Levenberg–Marquardt from `guess`; returns the (unverified) times and iterations.
+/// Levenberg–Marquardt from `guess` (with its linearization if known); returns the
+/// (unverified) times.
 fn levenberg_marquardt(
     arm: &Arm,
     e: &Endpoints,
     mode: Mode,
     guess: SwitchTimes,
+    known: Option<&Linearization>,
     opts: &SolverOptions,
-) -> Result<(SwitchTimes, usize), SolveFailure> {
+) -> Result<Converged, SolveFailure> {
     let x0 = e.x0();
     let target = e.x_target();
     let kind = mode.kind;
     let mut p = unknowns_of(kind, &guess);
     project(kind, &mut p);
-    let mut ev = evaluate(arm, x0, &target, mode, &p, opts.tol)?;
+    // Far from the root the integration runs looser (1e-6 above a residual of 1e-2, 1e-7
+    // above 1e-3, 1e-9 above 1e-5, never looser than asked). Near the root a point is evaluated (state
+    // only, the Jacobian kept) at the solve tolerance and the next one at the
+    // verification tolerance: that last evaluation is the re-simulation that certifies
+    // the solution, and convergence is judged on it alone.
+    let at_least = |t: f64| Tolerance {
+        rtol: opts.tol.rtol.max(t),
+        atol: opts.tol.atol.max(t),
+    };
+    let (loosest, looser, loose) = (at_least(1e-6), at_least(1e-7), at_least(1e-9));
+    let verify_tol = verification_tol(opts.tol);
+    #[derive(Clone, Copy, PartialEq, PartialOrd)]
+    enum Level {
+        Loose,
+        Solve,
+        Verified,
+    }
+    // A seed's own linearization gives the first residual without an integration (its
+    // end state was verified).
+    let (mut ev, mut level) = match known {
+        Some(lin) if unknowns_of(kind, &lin.times) == p => (
+            Eval {
+                r: residual_vec(&lin.x_final, &target),
+                jac: lin.jac,
+                x_final: lin.x_final,
+            },
+            Level::Verified,
+        ),
+        _ => (evaluate(arm, x0, &target, mode, &p, loosest)?, Level::Loose),
+    };
     let mut cost = sum_sq(&ev.r);
     let mut mu: Option<f64> = None;
     let mut nu: f64 = 2.0;
-    // Iterate past the bound to the floor set by the integration error.
-    let aim = 1e-2 * opts.residual_tol;
+    // Iterate past the bound, towards the floor set by the integration error.
+    let aim = 1e-1 * opts.residual_tol;
     // A crawl (cost not halved in 8 iterations) far from a root is a local minimum.
     let mut cost_mark = cost;
     for iter in 0..opts.max_iter {
         let res = max_abs(&ev.r);
-        if res <= aim {
-            return Ok((times_of(kind, &p), iter));
+        if res <= aim && level == Level::Verified {
+            return Ok(converged(kind, &p, iter, &ev, true));
+        }
+        // Sharpen the current point before the final steps.
+        let sharpen = if res <= aim {
+            Some(verify_tol)
+        } else if res <= 1e-5 && level == Level::Loose {
+            Some(opts.tol)
+        } else {
+            None
+        };
+        if let Some(tol) = sharpen {
+            ev = evaluate_state(arm, x0, &target, mode, &p, &ev, tol)?;
+            cost = sum_sq(&ev.r);
+            level = if tol == verify_tol {
+                Level::Verified
+            } else {
+                Level::Solve
+            };
+            continue;
         }
         if iter % 8 == 7 {
             if cost > 0.5 * cost_mark && res > 1e3 * opts.residual_tol {
-                return stop(kind, &p, res, opts);
+                return stop(kind, &p, &ev, iter, opts);
             }
             cost_mark = cost;
         }
@@ -346,7 +457,7 @@ fn levenberg_marquardt(
             let mut q = p - eps * g;
             project(kind, &mut q);
             if (q - p).norm() <= 1e-3 * eps * g.norm() {
-                return stop(kind, &p, res, opts);
+                return stop(kind, &p, &ev, iter, opts);
             }
         }
         let m = *mu.get_or_insert(1e-8 * scale);
@@ -366,9 +477,26 @@ fn levenberg_marquardt(
         project(kind, &mut trial);
         let moved = (trial - p).norm();
         if moved <= 1e-15 * (1.0 + p.norm()) {
-            return stop(kind, &p, res, opts);
+            return stop(kind, &p, &ev, iter, opts);
         }
-        let ev_new = evaluate(arm, x0, &target, mode, &trial, opts.tol)?;
+        // Near the root the state alone, with the current Jacobian, at the verification
+        // tolerance; farther out state and tangents, loosely.
+        let near = res <= 1e-5;
+        let (ev_new, trial_level) = if near {
+            (
+                evaluate_state(arm, x0, &target, mode, &trial, &ev, verify_tol)?,
+                Level::Verified,
+            )
+        } else {
+            let tol = if res > 1e-2 {
+                loosest
+            } else if res > 1e-3 {
+                looser
+            } else {
+                loose
+            };
+            (evaluate(arm, x0, &target, mode, &trial, tol)?, Level::Loose)
+        };
         let cost_new = sum_sq(&ev_new.r);
         let d = trial - p;
         let predicted = -(2.0 * g.dot(&d) + (j * d).norm_squared());
@@ -381,19 +509,20 @@ fn levenberg_marquardt(
             p = trial;
             ev = ev_new;
             cost = cost_new;
+            level = trial_level;
             mu = Some(m * (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3)));
             nu = 2.0;
         } else {
             if m > 1e10 * scale {
-                return stop(kind, &p, res, opts);
+                return stop(kind, &p, &ev, iter, opts);
             }
             mu = Some(m * nu);
             nu *= 2.0;
         }
     }
     let res = max_abs(&ev.r);
-    if res <= opts.residual_tol {
-        return Ok((times_of(kind, &p), opts.max_iter));
+    if res <= opts.residual_tol && level == Level::Verified {
+        return Ok(converged(kind, &p, opts.max_iter, &ev, true));
     }
     Err(SolveFailure::MaxIterations {
         iterations: opts.max_iter,
@@ -401,15 +530,33 @@ fn levenberg_marquardt(
     })
 }
 
+fn converged(
+    kind: OneSwitch,
+    p: &Vector3<f64>,
+    iterations: usize,
+    ev: &Eval,
+    verified: bool,
+) -> Converged {
+    let times = times_of(kind, p);
+    Converged {
+        times,
+        iterations,
+        lin: ev.linearization(times),
+        verified: verified.then(|| max_abs(&ev.r)),
+    }
+}
+
 /// No further progress: converged if the bound holds, else a named failure.
 fn stop(
     kind: OneSwitch,
     p: &Vector3<f64>,
-    res: f64,
+    ev: &Eval,
+    iterations: usize,
     opts: &SolverOptions,
-) -> Result<(SwitchTimes, usize), SolveFailure> {
+) -> Result<Converged, SolveFailure> {
+    let res = max_abs(&ev.r);
     if res <= opts.residual_tol {
-        return Ok((times_of(kind, p), 0));
+        return Ok(converged(kind, p, iterations, ev, false));
     }
     Err(match on_bound(kind, p) {
         Some(bound) => SolveFailure::ConstraintActive {
@@ -427,6 +574,28 @@ pub struct Seed {
     pub target: [f64; 2],
     /// Its times.
     pub times: SwitchTimes,
+    /// Its linearization, when known (same arm and start).
+    pub linearization: Option<Linearization>,
+}
+
+impl Seed {
+    /// A seed from a solution at `target`.
+    pub fn from_solution(target: [f64; 2], s: &ModeSolution) -> Self {
+        Self {
+            target,
+            times: s.times,
+            linearization: s.linearization.as_deref().copied(),
+        }
+    }
+
+    /// A bare guess of times at `target`.
+    pub fn guess(target: [f64; 2], times: SwitchTimes) -> Self {
+        Self {
+            target,
+            times,
+            linearization: None,
+        }
+    }
 }
 
 /// Solves one mode from `guess` (default: the closed form of section 2), verifies it by
@@ -447,12 +616,8 @@ pub fn solve_mode(
     guess: Option<SwitchTimes>,
     opts: &SolverOptions,
 ) -> Result<ModeSolution, SolveFailure> {
-    let times = guess.unwrap_or_else(|| linear::mode_times(arm, e.displacement(), mode));
-    let seed = Seed {
-        target: e.target,
-        times,
-    };
-    solve_mode_seeded(arm, e, mode, &[seed], opts)
+    let times = guess.unwrap_or_else(|| linear::frozen_guess(arm, e, mode));
+    solve_mode_seeded(arm, e, mode, &[Seed::guess(e.target, times)], opts)
 }
 
 /// Solves one mode from each seed in turn (continuing along the straight path from the
@@ -466,10 +631,7 @@ pub fn solve_mode_seeded(
     seeds: &[Seed],
     opts: &SolverOptions,
 ) -> Result<ModeSolution, SolveFailure> {
-    let linear_seed = Seed {
-        target: e.target,
-        times: linear::mode_times(arm, e.displacement(), mode),
-    };
+    let linear_seed = Seed::guess(e.target, linear::frozen_guess(arm, e, mode));
     let extra = (!seeds.contains(&linear_seed)).then_some(linear_seed);
     let all: Vec<Seed> = seeds.iter().copied().chain(extra).collect();
     let first_err = match solve_from_seeds(arm, e, mode, &all, opts) {
@@ -498,8 +660,7 @@ pub fn solve_from_seeds(
 ) -> Result<ModeSolution, SolveFailure> {
     let mut first_err = None;
     for seed in seeds {
-        match along(arm, e, mode, seed, opts).and_then(|(t, it)| verify(arm, e, mode, t, it, opts))
-        {
+        match along(arm, e, mode, seed, opts).and_then(|c| verify(arm, e, mode, c, opts)) {
             Ok(s) => return Ok(s),
             Err(err) => {
                 first_err.get_or_insert(err);
@@ -524,7 +685,7 @@ pub fn continuation_in_l(
             residual: f64::INFINITY,
         });
     }
-    continuation(arm, e, mode, opts).and_then(|(t, it)| verify(arm, e, mode, t, it, opts))
+    continuation(arm, e, mode, opts).and_then(|c| verify(arm, e, mode, c, opts))
 }
 
 /// Levenberg–Marquardt from a seed: directly if the seed solves this target's problem
@@ -536,8 +697,8 @@ fn along(
     mode: Mode,
     seed: &Seed,
     opts: &SolverOptions,
-) -> Result<(SwitchTimes, usize), SolveFailure> {
-    let direct = levenberg_marquardt(arm, e, mode, seed.times, opts);
+) -> Result<Converged, SolveFailure> {
+    let direct = levenberg_marquardt(arm, e, mode, seed.times, seed.linearization.as_ref(), opts);
     if direct.is_ok() || seed.target == e.target || opts.path_halvings == 0 {
         return direct;
     }
@@ -545,6 +706,8 @@ fn along(
     let (a, b) = (seed.target, e.target);
     let mut s: f64 = 0.0;
     let mut times = seed.times;
+    let mut lin = seed.linearization;
+    let mut verified = None;
     let mut step = 0.5;
     let mut iterations = 0;
     while s < 1.0 {
@@ -553,10 +716,12 @@ fn along(
             start: e.start,
             target: [a[0] + s_next * (b[0] - a[0]), a[1] + s_next * (b[1] - a[1])],
         };
-        match levenberg_marquardt(arm, &mid, mode, times, opts) {
-            Ok((t, it)) => {
-                times = t;
-                iterations += it;
+        match levenberg_marquardt(arm, &mid, mode, times, lin.as_ref(), opts) {
+            Ok(c) => {
+                times = c.times;
+                lin = Some(c.lin);
+                verified = c.verified;
+                iterations += c.iterations;
                 s = s_next;
                 step *= 2.0;
             }
@@ -569,13 +734,18 @@ fn along(
             }
         }
     }
-    Ok((times, iterations))
+    Ok(Converged {
+        times,
+        iterations,
+        lin: lin.expect("at least one step converged"),
+        verified,
+    })
 }
 
 /// The fixed starting guesses of the multi-start fallback: `T` at 1, 0.8, 1.25 and 1.6
 /// times the closed-form `T*` (in this order), the switching times spread over `[0, T]`.
 pub fn multistart_guesses(arm: &Arm, e: &Endpoints, mode: Mode) -> Vec<SwitchTimes> {
-    let lin = linear::mode_times(arm, e.displacement(), mode);
+    let lin = linear::frozen_guess(arm, e, mode);
     let base = if lin.t_final > 0.0 { lin.t_final } else { 1.0 };
     let mut out = Vec::with_capacity(60);
     for ft in [1.0, 0.8, 1.25, 1.6] {
@@ -635,8 +805,8 @@ fn multistart_any(
     #[allow(clippy::needless_range_loop)] // k walks all modes' guess lists in step
     for k in 0..guesses.first().map_or(0, Vec::len) {
         for (i, &mode) in modes.iter().enumerate() {
-            let found = levenberg_marquardt(arm, e, mode, guesses[i][k], &short)
-                .and_then(|(t, it)| verify(arm, e, mode, t, it, opts));
+            let found = levenberg_marquardt(arm, e, mode, guesses[i][k], None, &short)
+                .and_then(|c| verify(arm, e, mode, c, opts));
             if let Ok(s) = found {
                 return Some((i, s));
             }
@@ -649,17 +819,20 @@ fn verify(
     arm: &Arm,
     e: &Endpoints,
     mode: Mode,
-    times: SwitchTimes,
-    iterations: usize,
+    c: Converged,
     opts: &SolverOptions,
 ) -> Result<ModeSolution, SolveFailure> {
-    let residual = residual(arm, e, mode, times, verification_tol(opts.tol))?;
+    let residual = match c.verified {
+        Some(r) => r,
+        None => residual(arm, e, mode, c.times, verification_tol(opts.tol))?,
+    };
     if residual <= opts.residual_tol {
         Ok(ModeSolution {
             mode,
-            times,
+            times: c.times,
             residual,
-            iterations,
+            iterations: c.iterations,
+            linearization: Some(Box::new(c.lin)),
         })
     } else {
         Err(SolveFailure::Verification { residual })
@@ -672,11 +845,13 @@ fn continuation(
     e: &Endpoints,
     mode: Mode,
     opts: &SolverOptions,
-) -> Result<(SwitchTimes, usize), SolveFailure> {
+) -> Result<Converged, SolveFailure> {
     let d = e.displacement();
     let l_end = arm.l();
     let mut l = 0.0;
     let mut times = linear::mode_times(arm, d, mode);
+    let mut last = None;
+    let mut verified = None;
     let mut step = 0.25 * l_end;
     let mut iterations = 0;
     let inner = SolverOptions {
@@ -687,10 +862,12 @@ fn continuation(
     while l < l_end {
         let l_next = (l + step).min(l_end);
         let a = arm.with_l(l_next).expect("smaller l keeps the arm valid");
-        match levenberg_marquardt(&a, e, mode, times, &inner) {
-            Ok((t, it)) => {
-                times = t;
-                iterations += it;
+        match levenberg_marquardt(&a, e, mode, times, None, &inner) {
+            Ok(c) => {
+                times = c.times;
+                iterations += c.iterations;
+                last = Some(c.lin);
+                verified = c.verified;
                 l = l_next;
                 step *= 1.5;
             }
@@ -704,7 +881,12 @@ fn continuation(
             }
         }
     }
-    Ok((times, iterations))
+    Ok(Converged {
+        times,
+        iterations,
+        lin: last.expect("l > 0 takes at least one step"),
+        verified,
+    })
 }
 
 /// The outcome of one mode tried for a target.
@@ -730,6 +912,15 @@ pub struct Answer {
 }
 
 impl Answer {
+    /// Drops the warm-start linearizations (they are only needed while solving).
+    pub fn forget_linearizations(&mut self) {
+        for c in &mut self.candidates {
+            if let Ok(s) = &mut c.outcome {
+                s.linearization = None;
+            }
+        }
+    }
+
     /// Points `best` at the fastest converged candidate again (after candidates changed).
     pub fn recompute_best(&mut self) {
         self.best = fastest(&self.candidates);
@@ -788,6 +979,7 @@ pub fn solve_in_region(
                 times: SwitchTimes::default(),
                 residual: 0.0,
                 iterations: 0,
+                linearization: None,
             }),
         });
         return Answer {
@@ -846,6 +1038,7 @@ pub fn solve_in_region(
         }
     }
     let best = fastest(&candidates);
+    candidates.shrink_to_fit();
     Answer {
         region,
         candidates,

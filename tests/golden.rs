@@ -75,8 +75,9 @@ fn check<F: Figure>(name: &str, fig: &F) {
 fn paper_solution() -> (Arm, Endpoints, solve::ModeSolution) {
     let arm = Arm::paper();
     let e = Endpoints::from_origin([1.0, 2.0]);
-    let best = *solve::solve(&arm, &e, &SolverOptions::default())
+    let best = solve::solve(&arm, &e, &SolverOptions::default())
         .best()
+        .cloned()
         .unwrap();
     (arm, e, best)
 }

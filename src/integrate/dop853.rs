@@ -358,41 +358,49 @@ struct Stepper<'a, const N: usize, F: Rhs<N>> {
 impl<'a, const N: usize, F: Rhs<N>> Stepper<'a, N, F> {
     /// Stages 1..=11 from `k[0] = f(t, y)`; returns the 8th-order solution.
     fn stages(&mut self, t: f64, y: &[f64; N], h: f64) -> [f64; N] {
-        let mut ys = [0.0; N];
+        // Contiguous axpy per stage (vectorises), skipping the tableau's zeros.
         for s in 1..12 {
-            for i in 0..N {
-                let mut acc = 0.0;
-                for j in 0..s {
-                    acc += A[s][j] * self.k[j][i];
+            let mut ys = *y;
+            for j in 0..s {
+                if A[s][j] != 0.0 {
+                    let c = h * A[s][j];
+                    let kj = &self.k[j];
+                    for i in 0..N {
+                        ys[i] += c * kj[i];
+                    }
                 }
-                ys[i] = y[i] + h * acc;
             }
             self.f.eval(t + C[s] * h, &ys, &mut self.k[s]);
         }
-        std::array::from_fn(|i| {
-            let mut acc = 0.0;
-            for (s, b) in B.iter().enumerate() {
-                acc += b * self.k[s][i];
+        let mut y1 = *y;
+        for (s, b) in B.iter().enumerate() {
+            if *b != 0.0 {
+                let c = h * b;
+                for i in 0..N {
+                    y1[i] += c * self.k[s][i];
+                }
             }
-            y[i] + h * acc
-        })
+        }
+        y1
     }
 
     /// Hairer's scaled error of the last `stages` call.
     fn error(&self, y: &[f64; N], y1: &[f64; N], h: f64) -> f64 {
         let tol = self.opts.tol;
+        let k = &self.k;
         let (mut err, mut err2) = (0.0, 0.0);
         for i in 0..self.n_err {
-            let sk = tol.atol + tol.rtol * y[i].abs().max(y1[i].abs());
-            let mut e = 0.0;
-            let mut bsum = 0.0;
-            for s in 0..12 {
-                e += ER[s] * self.k[s][i];
-                bsum += B[s] * self.k[s][i];
+            let inv = 1.0 / (tol.atol + tol.rtol * y[i].abs().max(y1[i].abs()));
+            // ER and B vanish on stages 1–4.
+            let mut e = ER[0] * k[0][i];
+            let mut bsum = B[0] * k[0][i];
+            for s in 5..12 {
+                e += ER[s] * k[s][i];
+                bsum += B[s] * k[s][i];
             }
-            let e2 = bsum - BHH[0] * self.k[0][i] - BHH[1] * self.k[8][i] - BHH[2] * self.k[11][i];
-            err += (e / sk) * (e / sk);
-            err2 += (e2 / sk) * (e2 / sk);
+            let e2 = bsum - BHH[0] * k[0][i] - BHH[1] * k[8][i] - BHH[2] * k[11][i];
+            err += (e * inv) * (e * inv);
+            err2 += (e2 * inv) * (e2 * inv);
         }
         let mut deno = err + 0.01 * err2;
         if deno <= 0.0 {
@@ -403,14 +411,15 @@ impl<'a, const N: usize, F: Rhs<N>> Stepper<'a, N, F> {
 
     /// Dense output of the accepted step `t → t + h`; needs `k[12] = f(t + h, y1)`.
     fn dense(&mut self, t: f64, y: &[f64; N], y1: &[f64; N], h: f64) -> DenseStep<N> {
-        let mut ys = [0.0; N];
         for s in 13..16 {
-            for i in 0..N {
-                let mut acc = 0.0;
-                for j in 0..s {
-                    acc += A[s][j] * self.k[j][i];
+            let mut ys = *y;
+            for j in 0..s {
+                if A[s][j] != 0.0 {
+                    let c = h * A[s][j];
+                    for i in 0..N {
+                        ys[i] += c * self.k[j][i];
+                    }
                 }
-                ys[i] = y[i] + h * acc;
             }
             self.f.eval(t + C[s] * h, &ys, &mut self.k[s]);
         }
@@ -540,7 +549,8 @@ pub fn integrate<const N: usize, F: Rhs<N>>(
             rejected += 1;
             continue;
         }
-        let fac11 = err.powf(0.125);
+        // err^(1/8) by three square roots (much cheaper than powf).
+        let fac11 = err.sqrt().sqrt().sqrt();
         let fac = (fac11 / 0.9).clamp(1.0 / 6.0, 3.0);
         let mut h_new = h / fac;
         if err <= 1.0 {

@@ -48,6 +48,64 @@ impl Rhs<20> for StmFlow<'_> {
     }
 }
 
+/// State and `(N − 4)/4` tangent vectors `v`, each obeying `v' = (∂f/∂x) v`.
+struct TangentFlow<'a> {
+    arm: &'a Arm,
+    m: [f64; 2],
+}
+
+impl<const N: usize> Rhs<N> for TangentFlow<'_> {
+    #[inline]
+    fn eval(&self, _t: f64, y: &[f64; N], dy: &mut [f64; N]) {
+        let x = [y[0], y[1], y[2], y[3]];
+        let (f, [r1, r3]) = self.arm.linearization(&x, self.m);
+        dy[..4].copy_from_slice(&f);
+        // Rows 0 and 2 of ∂f/∂x pick components 1 and 3; r[0] = −r[2].
+        let mut k = 4;
+        while k < N {
+            let (p0, p1, p2, p3) = (y[k], y[k + 1], y[k + 2], y[k + 3]);
+            let d = p0 - p2;
+            dy[k] = p1;
+            dy[k + 1] = r1[0] * d + r1[1] * p1 + r1[3] * p3;
+            dy[k + 2] = p3;
+            dy[k + 3] = r3[0] * d + r3[1] * p1 + r3[3] * p3;
+            k += 4;
+        }
+    }
+}
+
+/// Integrates the state and `vecs` tangent vectors over one arc (`N = 4 + 4·vecs.len()`).
+fn tangent_arc<const N: usize>(
+    arm: &Arm,
+    arc: Arc,
+    x: &mut State,
+    vecs: &mut [State],
+    tol: Tolerance,
+    h: &mut f64,
+) -> Result<(), IntegrationError> {
+    let Arc { t0, t1, m } = arc;
+    let mut y = [0.0; N];
+    y[..4].copy_from_slice(x);
+    for (k, v) in vecs.iter().enumerate() {
+        y[4 + 4 * k..8 + 4 * k].copy_from_slice(v);
+    }
+    let end = integrate(
+        &TangentFlow { arm, m },
+        t0,
+        y,
+        t1,
+        options(tol, *h, 4),
+        false,
+        |_, _, _, _, _| Flow::Continue,
+    )?;
+    *h = end.h_next;
+    x.copy_from_slice(&end.y[..4]);
+    for (k, v) in vecs.iter_mut().enumerate() {
+        v.copy_from_slice(&end.y[4 + 4 * k..8 + 4 * k]);
+    }
+    Ok(())
+}
+
 fn options(tol: Tolerance, h0: f64, n_err: usize) -> Options {
     Options {
         tol,
@@ -100,8 +158,6 @@ pub struct Sensitivity {
     /// `∂x(T)/∂τ` for each switching time τ of each drive, in the order of
     /// [`Relay::switches`]: `Φ(T, τ) (f(x(τ), M⁻) − f(x(τ), M⁺))`.
     pub d_switch: [Vec<State>; 2],
-    /// `Φ(T, 0)`.
-    pub stm: [[f64; 4]; 4],
 }
 
 type Mat4 = [[f64; 4]; 4];
@@ -176,7 +232,86 @@ pub fn arc_flows(
 }
 
 /// End state and its derivatives with respect to T and to every switching time.
+///
+/// Each `∂x(T)/∂τ = Φ(T, τ)(f⁻ − f⁺)` is a tangent vector born at τ and carried to T by
+/// the variational equation, so an arc carries only the vectors of the switches before
+/// it (cheaper than the full state-transition matrix of [`arc_flows`], with the same
+/// steps, which the state alone controls).
 pub fn sensitivity(
+    arm: &Arm,
+    x0: State,
+    u: &Relay,
+    tol: Tolerance,
+) -> Result<Sensitivity, IntegrationError> {
+    let times = u.boundaries();
+    let n_switch = u.switches(0).len() + u.switches(1).len();
+    if n_switch > 6 {
+        return sensitivity_by_stm(arm, x0, u, tol);
+    }
+    // (drive, index) of each switch, in order of time.
+    let mut order: Vec<(f64, usize, usize)> = (0..2)
+        .flat_map(|d| {
+            u.switches(d)
+                .iter()
+                .enumerate()
+                .map(move |(j, &t)| (t, d, j))
+        })
+        .collect();
+    order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let mut vecs: Vec<State> = Vec::with_capacity(n_switch);
+    let mut x = x0;
+    let mut h = 0.0;
+    let mut next = 0;
+    let jump = |x: &State, d: usize, j: usize| -> State {
+        let mut before = [0.0; 2];
+        let mut after = [0.0; 2];
+        before[d] = u.level(d, j);
+        after[d] = u.level(d, j + 1);
+        let (fb, fa) = (arm.rhs(x, before), arm.rhs(x, after));
+        std::array::from_fn(|i| fb[i] - fa[i])
+    };
+    for w in times.windows(2) {
+        while next < order.len() && order[next].0 <= w[0] {
+            vecs.push(jump(&x, order[next].1, order[next].2));
+            next += 1;
+        }
+        let arc = Arc {
+            t0: w[0],
+            t1: w[1],
+            m: u.torque(w[0]),
+        };
+        match vecs.len() {
+            0 => tangent_arc::<4>(arm, arc, &mut x, &mut vecs, tol, &mut h)?,
+            1 => tangent_arc::<8>(arm, arc, &mut x, &mut vecs, tol, &mut h)?,
+            2 => tangent_arc::<12>(arm, arc, &mut x, &mut vecs, tol, &mut h)?,
+            3 => tangent_arc::<16>(arm, arc, &mut x, &mut vecs, tol, &mut h)?,
+            4 => tangent_arc::<20>(arm, arc, &mut x, &mut vecs, tol, &mut h)?,
+            5 => tangent_arc::<24>(arm, arc, &mut x, &mut vecs, tol, &mut h)?,
+            _ => tangent_arc::<28>(arm, arc, &mut x, &mut vecs, tol, &mut h)?,
+        }
+    }
+    // Switches at T itself: the jump at the end state.
+    while next < order.len() {
+        vecs.push(jump(&x, order[next].1, order[next].2));
+        next += 1;
+    }
+    let mut d_switch: [Vec<State>; 2] = [
+        vec![[0.0; 4]; u.switches(0).len()],
+        vec![[0.0; 4]; u.switches(1).len()],
+    ];
+    for (k, &(_, d, j)) in order.iter().enumerate() {
+        d_switch[d][j] = vecs[k];
+    }
+    Ok(Sensitivity {
+        x_final: x,
+        d_final_time: arm.rhs(&x, u.torque(u.t_final())),
+        d_switch,
+    })
+}
+
+/// [`sensitivity`] through the full state-transition matrix of every arc (any number of
+/// switches).
+pub fn sensitivity_by_stm(
     arm: &Arm,
     x0: State,
     u: &Relay,
@@ -216,7 +351,6 @@ pub fn sensitivity(
         x_final,
         d_final_time,
         d_switch,
-        stm: suffix[0],
     })
 }
 
@@ -432,6 +566,28 @@ mod tests {
         let xm = final_state(&arm, x0, &relay(&arm, [1, -1], base, 2.0 - h), DEFAULT_TOL).unwrap();
         for i in 0..4 {
             assert!(((xp[i] - xm[i]) / (2.0 * h) - s.d_final_time[i]).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn tangent_vectors_equal_the_full_stm_route() {
+        let arm = Arm::new(0.3, 0.5, 0.5, 1.7).unwrap();
+        let u = relay(
+            &arm,
+            [-1, 1],
+            [vec![0.4, 1.2, 1.2], vec![0.0, 0.9, 2.0]],
+            2.0,
+        );
+        let x0 = [0.0, 0.0, 0.7, 0.0];
+        let a = sensitivity(&arm, x0, &u, DEFAULT_TOL).unwrap();
+        let b = sensitivity_by_stm(&arm, x0, &u, DEFAULT_TOL).unwrap();
+        assert_eq!(a.x_final, b.x_final);
+        for d in 0..2 {
+            for (va, vb) in a.d_switch[d].iter().zip(&b.d_switch[d]) {
+                for i in 0..4 {
+                    assert!((va[i] - vb[i]).abs() < 1e-9, "{va:?} vs {vb:?}");
+                }
+            }
         }
     }
 

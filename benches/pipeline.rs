@@ -1,0 +1,84 @@
+//! The pipeline's hot paths, in release: one three-switch solve at the paper's example
+//! (cold, from the closed-form guess), one semi-inverse boundary point, one whole branch
+//! of Φ0(l), the four branches, and the default map end to end (trace, 101×101 sweep,
+//! figure, CSV). `scripts/bench.sh` runs them and prints the medians.
+
+use divan::{Bencher, black_box};
+use regionmap::boundary::{self, TraceOptions};
+use regionmap::map::{self, RegionMap, SweepOptions};
+use regionmap::model::{Arm, Endpoints};
+use regionmap::modes::{Mode, OneSwitch, OneSwitchMode};
+use regionmap::plot;
+use regionmap::solve::{self, SolverOptions};
+
+fn main() {
+    divan::main();
+}
+
+/// (4.3)–(4.4): mode (3.1)(1), α = β = 0, from the closed-form guess; residual ≤ 1e-10.
+#[divan::bench]
+fn three_switch_solve_cold(b: Bencher) {
+    let arm = Arm::paper();
+    let e = Endpoints::from_origin([1.0, 2.0]);
+    let mode = Mode::new(OneSwitch::M1, 0, 0);
+    let opts = SolverOptions::default();
+    b.bench(|| solve::solve_mode(&arm, black_box(&e), mode, None, &opts).unwrap());
+}
+
+/// NOTES: l = 0.2, mode (0,0), t2 = 1.0 → t1 = 0.928300.
+#[divan::bench]
+fn boundary_point(b: Bencher) {
+    let arm = Arm::paper();
+    let opts = TraceOptions::default();
+    let mode = OneSwitchMode { alpha: 0, beta: 0 };
+    b.bench(|| boundary::solve_point(&arm, [0.0, 0.0], mode, black_box(1.0), 1.0, &opts).unwrap());
+}
+
+/// Branch Φ0^(0,0)(0.2) from the start to the edge of [−2π, 2π]².
+#[divan::bench(sample_count = 20)]
+fn boundary_branch(b: Bencher) {
+    let arm = Arm::paper();
+    let opts = TraceOptions::default();
+    b.bench(|| {
+        boundary::trace_branch(
+            &arm,
+            [0.0, 0.0],
+            OneSwitchMode { alpha: 0, beta: 0 },
+            black_box(&opts),
+        )
+    });
+}
+
+/// All four branches of Φ0(0.2), in parallel.
+#[divan::bench(sample_count = 20)]
+fn boundary_four_branches(b: Bencher) {
+    let arm = Arm::paper();
+    let opts = TraceOptions::default();
+    b.bench(|| boundary::trace(&arm, [0.0, 0.0], black_box(&opts)));
+}
+
+/// `regionmap --l 0.2 --out fig2.svg` without the file writes: both maps traced, the
+/// 101×101 grid solved, the figure rendered, the CSV formatted.
+#[divan::bench(sample_count = 5)]
+fn default_map_end_to_end(b: Bencher) {
+    let arm = Arm::paper();
+    b.bench(|| {
+        let opts = TraceOptions::default();
+        let (m, linear) = rayon::join(
+            || RegionMap::trace(&arm, [0.0, 0.0], &opts).unwrap(),
+            || RegionMap::trace(&arm.with_l(0.0).unwrap(), [0.0, 0.0], &opts).unwrap(),
+        );
+        let sweep = map::sweep(&m, &SweepOptions::default(), &|| {});
+        let svg = plot::render(
+            &plot::Fig2 {
+                map: &m,
+                linear: Some(&linear),
+                sweep: Some(&sweep),
+            },
+            plot::Format::Svg,
+        )
+        .unwrap();
+        let csv = regionmap::io::grid_csv(&sweep);
+        (svg.len(), csv.len())
+    });
+}
