@@ -82,3 +82,30 @@ fn default_map_end_to_end(b: Bencher) {
         (svg.len(), csv.len())
     });
 }
+
+/// The maximum-principle certificate of the paper's three-switch answer (extremal).
+#[divan::bench]
+fn certify_paper_example(b: Bencher) {
+    let arm = Arm::paper();
+    let e = Endpoints::from_origin([1.0, 2.0]);
+    let best = solve::solve(&arm, &e, &SolverOptions::default())
+        .best()
+        .cloned()
+        .unwrap();
+    let u = best.mode.relay(&arm, best.times).unwrap();
+    b.bench(|| regionmap::optimal::certify(&arm, black_box(&e), &u, &Default::default()).unwrap());
+}
+
+/// Certificate and optimum search at l = 0.5, target (1, 2): one needle, 2 + 2 switchings.
+#[divan::bench]
+fn optimum_l05_target_1_2(b: Bencher) {
+    let arm = Arm::paper().with_l(0.5).unwrap();
+    let e = Endpoints::from_origin([1.0, 2.0]);
+    let best = solve::solve(&arm, &e, &SolverOptions::default())
+        .best()
+        .cloned()
+        .unwrap();
+    b.bench(|| {
+        regionmap::optimal::analyse(&arm, black_box(&e), &best, &Default::default()).unwrap()
+    });
+}

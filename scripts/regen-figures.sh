@@ -14,5 +14,6 @@ $B arm --target 1,2 --out output/arm.svg
 $B arm --target 1,2 --out output/arm.png
 $B sweep --l 0.2 --csv output/tmap.csv --out output/tmap.png --no-progress
 $B sweep --l 0.5 --csv output/tmap-l0.5.csv --out output/tmap-l0.5.png --no-progress
+$B sweep --optimal --l 0.5 --grid 61 --csv output/gap-l0.5.csv --out output/gap-l0.5.png --no-progress
 rm_csv  # the CSV files are not committed (see .gitignore); the figures are
 ls -l output/

@@ -155,9 +155,14 @@ pub struct SweepArgs {
     /// Grid CSV to write.
     #[arg(long, value_name = "FILE")]
     pub csv: PathBuf,
-    /// Also draw T over the grid as a heatmap (.svg or .png).
+    /// Also draw T over the grid as a heatmap (.svg or .png); with --optimal, the gap
+    /// T/T_opt − 1 instead.
     #[arg(long, value_name = "TMAP.svg|TMAP.png")]
     pub out: Option<PathBuf>,
+    /// Certify every point's answer with the maximum principle and search the true
+    /// optimum (adds CSV columns pmp_status, T_opt, M1_switch_count, M2_switch_count, gap).
+    #[arg(long)]
+    pub optimal: bool,
     /// The grid.
     #[command(flatten)]
     pub grid: GridArgs,
@@ -215,6 +220,10 @@ pub struct SolveArgs {
     /// Iteration limit of each Levenberg–Marquardt run (0 disables solving).
     #[arg(long, default_value_t = 60)]
     pub max_iter: usize,
+    /// Also certify the answer with the maximum principle and search the true
+    /// time-optimal control (any number of switchings).
+    #[arg(long)]
+    pub optimal: bool,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -361,6 +370,69 @@ fn describe(answer: &Answer, arm: &Arm, e: &Endpoints, scale: Option<Scale>) -> 
     s
 }
 
+fn describe_analysis(a: &crate::optimal::Analysis, t3: f64, scale: Option<Scale>) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let c = &a.pmp;
+    let _ = writeln!(
+        s,
+        "maximum principle, three-switch answer: {} (max violation {:.2e}){}",
+        c.status.name(),
+        c.max_violation,
+        c.reason
+            .as_ref()
+            .map(|r| format!(": {r}"))
+            .unwrap_or_default()
+    );
+    match &a.optimum {
+        Ok(o) => {
+            let u = &o.control;
+            let sign = |d: usize| if u.first_sign()[d] > 0 { '+' } else { '−' };
+            let fmt = |xs: &[f64]| {
+                xs.iter()
+                    .map(|t| format!("{t:.6}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            let _ = writeln!(
+                s,
+                "time-optimal: T = {:.6}{}  (gap of the three-switch answer {:.4} %)",
+                o.t_final,
+                scale
+                    .map(|sc| format!(" ({:.6} s)", o.t_final * sc.time))
+                    .unwrap_or_default(),
+                100.0 * (t3 / o.t_final - 1.0)
+            );
+            let _ = writeln!(
+                s,
+                "  M1: first {}M1⁰, switches at [{}]",
+                sign(0),
+                fmt(u.switches(0))
+            );
+            let _ = writeln!(
+                s,
+                "  M2: first {}M2⁰, switches at [{}]",
+                sign(1),
+                fmt(u.switches(1))
+            );
+            let _ = writeln!(
+                s,
+                "  max |(3.2)| = {:.1e}, certificate {}, {} needle(s) inserted",
+                o.residual,
+                o.certificate.status.name(),
+                o.needles
+            );
+            if let Some(note) = &o.note {
+                let _ = writeln!(s, "  note: {note}");
+            }
+        }
+        Err(err) => {
+            let _ = writeln!(s, "time-optimal: not found ({err})");
+        }
+    }
+    s
+}
+
 fn run_solve(a: &SolveArgs) -> Result<u8, CliError> {
     let (arm, scale, tol) = resolve_model(&a.model)?;
     let e = Endpoints {
@@ -374,11 +446,32 @@ fn run_solve(a: &SolveArgs) -> Result<u8, CliError> {
         ..SolverOptions::default()
     };
     let answer = answer_for(&arm, &e, &opts);
+    let analysis = match (a.optimal, answer.best()) {
+        (true, Some(best)) if best.times.t_final > 0.0 => {
+            let oopts = crate::optimal::OptimumOptions {
+                tol,
+                ..Default::default()
+            };
+            Some(
+                crate::optimal::analyse(&arm, &e, best, &oopts).map_err(|err| CliError {
+                    code: EXIT_NO_SOLUTION,
+                    message: format!("maximum-principle analysis failed: {err}"),
+                })?,
+            )
+        }
+        _ => None,
+    };
     if a.json {
-        let v = io::answer_json(&answer, scale);
+        let mut v = io::answer_json(&answer, scale);
+        if let Some(an) = &analysis {
+            io::add_analysis(&mut v, an, scale);
+        }
         println!("{}", serde_json::to_string_pretty(&v).expect("JSON"));
     } else {
         print!("{}", describe(&answer, &arm, &e, scale));
+        if let (Some(an), Some(best)) = (&analysis, answer.best()) {
+            print!("{}", describe_analysis(an, best.times.t_final, scale));
+        }
     }
     Ok(if answer.best.is_some() {
         0
@@ -585,20 +678,38 @@ fn run_sweep(a: &SweepArgs) -> Result<u8, CliError> {
         None => None,
     };
     check_start(a.model.from, a.grid.extent)?;
+    let clock = std::time::Instant::now();
     let map = build_map(&arm, a.model.from, &trace_options(a.grid.extent, tol))?;
-    let sweep = run_sweep_on(&map, &a.grid, tol);
+    let mut sweep = run_sweep_on(&map, &a.grid, tol);
+    if a.optimal {
+        let oopts = crate::optimal::OptimumOptions {
+            tol,
+            ..Default::default()
+        };
+        let bar = progress_bar((a.grid.grid * a.grid.grid) as u64, a.grid.no_progress);
+        map::analyse_sweep(&map, &mut sweep, &oopts, &|| bar.inc(1));
+        bar.finish_and_clear();
+    }
     if let (Some(out), Some(format)) = (&a.out, format) {
-        let fig = tmap(&map, &sweep, scale);
-        write(
-            "--out",
-            out,
-            &plot::render(&fig, format).map_err(render_error)?,
-        )?;
+        let bytes = if a.optimal {
+            plot::render(&gap_map(&map, &sweep), format)
+        } else {
+            plot::render(&tmap(&map, &sweep, scale), format)
+        }
+        .map_err(render_error)?;
+        write("--out", out, &bytes)?;
         eprintln!("wrote {}", out.display());
     }
     write_grid("--csv", &a.csv, &sweep)?;
     eprintln!("{}", summary(&sweep));
-    eprintln!("wrote {}", a.csv.display());
+    if a.optimal {
+        eprintln!("{}", optimal_summary(&sweep));
+    }
+    eprintln!(
+        "wrote {} (wall time {:.2} s)",
+        a.csv.display(),
+        clock.elapsed().as_secs_f64()
+    );
     Ok(0)
 }
 
@@ -653,6 +764,117 @@ fn answer_for(arm: &Arm, e: &Endpoints, opts: &SolverOptions) -> Answer {
             solve::solve(arm, e, opts)
         }
     }
+}
+
+/// The gap map of an analysed sweep.
+pub fn gap_map<'a>(map: &'a RegionMap, sweep: &Sweep) -> plot::Heatmap<'a> {
+    let arm = map.boundary.arm;
+    plot::Heatmap {
+        n: sweep.n,
+        extent: sweep.extent,
+        values: sweep
+            .points
+            .iter()
+            .map(|p| {
+                let t = p.answer.as_ref().and_then(|a| a.best())?.times.t_final;
+                if t == 0.0 {
+                    return Some(0.0);
+                }
+                p.optimal.as_ref()?.gap(t)
+            })
+            .collect(),
+        boundary: &map.boundary,
+        title: format!(
+            "Gap of the three-switch control, T/T_opt − 1: l = {}, I1 = {:.4}, I2 = {:.4}, M1⁰/M2⁰ = {}",
+            arm.l(),
+            arm.i1(),
+            arm.i2(),
+            arm.m1_max()
+        ),
+        bar_label: "T/T_opt − 1".into(),
+        missing_label: "no optimum".into(),
+    }
+}
+
+/// Shares of certificate outcomes, optima found, and the largest gap.
+fn optimal_summary(sweep: &Sweep) -> String {
+    let solved: Vec<&map::GridPoint> = sweep
+        .points
+        .iter()
+        .filter(|p| {
+            p.answer
+                .as_ref()
+                .and_then(|a| a.best())
+                .is_some_and(|s| s.times.t_final > 0.0)
+        })
+        .collect();
+    let n = solved.len().max(1) as f64;
+    let count = |name: &str| {
+        solved
+            .iter()
+            .filter(|p| {
+                p.optimal
+                    .as_ref()
+                    .is_some_and(|a| a.pmp.status.name() == name)
+            })
+            .count()
+    };
+    let found: Vec<&&map::GridPoint> = solved
+        .iter()
+        .filter(|p| {
+            p.optimal
+                .as_ref()
+                .and_then(|a| a.optimum.as_ref().ok())
+                .is_some_and(|o| o.certificate.status.name() != "not_extremal")
+        })
+        .collect();
+    let mut worst: Option<(f64, [f64; 2])> = None;
+    for p in &solved {
+        let t = p
+            .answer
+            .as_ref()
+            .and_then(|a| a.best())
+            .map(|s| s.times.t_final)
+            .unwrap_or(0.0);
+        if let Some(g) = p.optimal.as_ref().and_then(|a| a.gap(t)) {
+            if worst.is_none_or(|(w, _)| g > w) {
+                worst = Some((g, p.phi));
+            }
+        }
+    }
+    let (e, ne, sg) = (count("extremal"), count("not_extremal"), count("singular"));
+    let short: Vec<f64> = solved
+        .iter()
+        .filter_map(|p| p.optimal.as_ref().and_then(|a| a.optimum.as_ref().ok()))
+        .filter(|o| o.certificate.status.name() == "not_extremal")
+        .map(|o| o.certificate.max_violation)
+        .collect();
+    let short_note = if short.is_empty() {
+        String::new()
+    } else {
+        format!(
+            "; search ended short of an extremal at {} (largest remaining violation {:.1e}, median {:.1e})",
+            short.len(),
+            short.iter().fold(0.0f64, |m, v| m.max(*v)),
+            {
+                let mut v = short.clone();
+                v.sort_by(f64::total_cmp);
+                v[v.len() / 2]
+            }
+        )
+    };
+    format!(
+        "maximum principle on {} solved targets: three-switch control extremal {e} ({:.1} %), not extremal {ne} ({:.1} %), singular {sg} ({:.1} %); certified optimum found {} ({:.1} %){short_note}; largest gap {}",
+        solved.len(),
+        100.0 * e as f64 / n,
+        100.0 * ne as f64 / n,
+        100.0 * sg as f64 / n,
+        found.len(),
+        100.0 * found.len() as f64 / n,
+        worst
+            .map(|(g, p)| format!("{:.2} % at ({:.4}, {:.4})", 100.0 * g, p[0], p[1]))
+            .unwrap_or_else(|| "none".into())
+    )
 }
 
 /// The best three-switch solution for one target.

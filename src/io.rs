@@ -189,6 +189,66 @@ fn candidate_json(c: &Candidate) -> Value {
     v
 }
 
+/// The `pmp` object: the certificate of a control.
+pub fn certificate_json(c: &crate::optimal::Certificate) -> Value {
+    json!({
+        "status": c.status.name(),
+        "max_violation": c.max_violation,
+        "violation_at": c.violation_at.map(|(d, t)| json!({"drive": d, "t": t})),
+        "reason": c.reason,
+        "singular_drive": match c.status {
+            crate::optimal::PmpStatus::Singular { drive } => json!(drive),
+            _ => Value::Null,
+        },
+        "null_residual": c.null_residual,
+        "conditioning": c.conditioning,
+        "null_dimension": c.null_dimension,
+        "hamiltonian": c.hamiltonian,
+        "hamiltonian_drift": c.hamiltonian_drift,
+    })
+}
+
+/// The `optimal` object: the time-optimal control found.
+pub fn optimum_json(o: &crate::optimal::Optimum, scale: Option<Scale>) -> Value {
+    let u = &o.control;
+    let sign = |d: usize| i64::from(u.first_sign()[d]);
+    let mut v = json!({
+        "T": o.t_final,
+        "M1_switches": u.switches(0),
+        "M2_switches": u.switches(1),
+        "M1_first_sign": sign(0),
+        "M2_first_sign": sign(1),
+        "residual": o.residual,
+        "pmp_status": o.certificate.status.name(),
+        "max_violation": o.certificate.max_violation,
+        "needles": o.needles,
+        "note": o.note,
+    });
+    if let Some(sc) = scale {
+        let f = |xs: &[f64]| xs.iter().map(|t| t * sc.time).collect::<Vec<f64>>();
+        v.as_object_mut().expect("object").insert(
+            "seconds".into(),
+            json!({"T": o.t_final * sc.time, "M1_switches": f(u.switches(0)), "M2_switches": f(u.switches(1))}),
+        );
+    }
+    v
+}
+
+/// Adds `pmp` and `optimal` (or `optimal_failure`) to a `solve --json` object.
+pub fn add_analysis(v: &mut Value, a: &crate::optimal::Analysis, scale: Option<Scale>) {
+    let obj = v.as_object_mut().expect("object");
+    obj.insert("pmp".into(), certificate_json(&a.pmp));
+    match &a.optimum {
+        Ok(o) => {
+            obj.insert("optimal".into(), optimum_json(o, scale));
+        }
+        Err(e) => {
+            obj.insert("optimal".into(), Value::Null);
+            obj.insert("optimal_failure".into(), json!(e.to_string()));
+        }
+    }
+}
+
 /// The JSON object of `regionmap solve --json`: `region`, `one_switch_control`, `alpha`,
 /// `beta`, `t1`, `t2`, `t3`, `T`, `residual`, `candidates`, and `seconds` when a scale
 /// is given. Without a solution: `status` and `candidates` only.
@@ -290,10 +350,25 @@ pub fn grid_csv(sweep: &Sweep) -> Vec<u8> {
     out
 }
 
-/// [`grid_csv`] streamed to a writer.
+/// Columns appended by `sweep --optimal`.
+pub const OPTIMAL_HEADER: [&str; 5] = [
+    "pmp_status",
+    "T_opt",
+    "M1_switch_count",
+    "M2_switch_count",
+    "gap",
+];
+
+/// [`grid_csv`] streamed to a writer; with the [`OPTIMAL_HEADER`] columns when the sweep
+/// was analysed (`gap = T/T_opt − 1`).
 pub fn write_grid_csv<W: Write>(sweep: &Sweep, out: W) -> std::io::Result<()> {
     let mut w = csv::Writer::from_writer(out);
-    w.write_record(GRID_HEADER)?;
+    let optimal = sweep.points.iter().any(|p| p.optimal.is_some());
+    let mut header: Vec<&str> = GRID_HEADER.to_vec();
+    if optimal {
+        header.extend(OPTIMAL_HEADER);
+    }
+    w.write_record(&header)?;
     for p in &sweep.points {
         let best = p.answer.as_ref().and_then(|a| a.best());
         let region = p.region.map(|r| r.to_string()).unwrap_or_default();
@@ -307,7 +382,7 @@ pub fn write_grid_csv<W: Write>(sweep: &Sweep, out: W) -> std::io::Result<()> {
             _ => Default::default(),
         };
         let t = best.map(|s| s.times);
-        w.write_record([
+        let mut row = vec![
             num(p.phi[0]),
             num(p.phi[1]),
             region,
@@ -321,7 +396,26 @@ pub fn write_grid_csv<W: Write>(sweep: &Sweep, out: W) -> std::io::Result<()> {
             opt(best.map(|s| s.residual)),
             p.status().to_string(),
             opt(p.t_other_beta()),
-        ])?;
+        ];
+        if optimal {
+            let a = p.optimal.as_ref();
+            let o = a.and_then(|a| a.optimum.as_ref().ok());
+            row.push(
+                a.map(|a| a.pmp.status.name().to_string())
+                    .unwrap_or_default(),
+            );
+            row.push(opt(o.map(|o| o.t_final)));
+            row.push(
+                o.map(|o| o.control.switch_counts()[0].to_string())
+                    .unwrap_or_default(),
+            );
+            row.push(
+                o.map(|o| o.control.switch_counts()[1].to_string())
+                    .unwrap_or_default(),
+            );
+            row.push(opt(a.zip(t).and_then(|(a, t)| a.gap(t.t_final))));
+        }
+        w.write_record(&row)?;
     }
     w.flush()
 }

@@ -33,6 +33,7 @@ pub mod linear;
 pub mod map;
 pub mod model;
 pub mod modes;
+pub mod optimal;
 pub mod plot;
 pub mod solve;
 

@@ -391,6 +391,8 @@ pub struct GridPoint {
     pub region: Option<Region>,
     /// Every mode tried and the best.
     pub answer: Option<Answer>,
+    /// The maximum-principle analysis of the best solution (`sweep --optimal`).
+    pub optimal: Option<crate::optimal::Analysis>,
 }
 
 impl GridPoint {
@@ -425,6 +427,102 @@ pub struct Sweep {
     pub extent: f64,
     /// Row-major by φ2ᵀ then φ1ᵀ: index `j·n + i` holds `(x_i, x_j)`, `x_k = −E + 2E k/(n−1)`.
     pub points: Vec<GridPoint>,
+}
+
+/// Adds the maximum-principle analysis (certificate of the three-switch answer and the
+/// true optimum) to every solved grid point, in parallel. Then repair passes: where a
+/// neighbour's optimum is certified and this point's is not, or is more than 2 % faster,
+/// the search is run again from the neighbour's control (restored to this target); the
+/// faster result is kept. Each pass reads only the previous one, so the outcome does not
+/// depend on the number of threads.
+pub fn analyse_sweep(
+    map: &RegionMap,
+    sweep: &mut Sweep,
+    opts: &crate::optimal::OptimumOptions,
+    tick: &(dyn Fn() + Sync),
+) {
+    use crate::optimal::{Analysis, Optimum, PmpStatus};
+    let arm = map.boundary.arm;
+    let start = map.boundary.start;
+    let n = sweep.n;
+    sweep.points.par_iter_mut().for_each(|p| {
+        let best = p
+            .answer
+            .as_ref()
+            .and_then(|a| a.best())
+            .filter(|s| s.times.t_final > 0.0)
+            .cloned();
+        if let Some(best) = best {
+            let e = Endpoints {
+                start,
+                target: p.phi,
+            };
+            p.optimal = crate::optimal::analyse(&arm, &e, &best, opts)
+                .ok()
+                .map(|a| a.compact());
+        }
+        tick();
+    });
+    let optimum_of =
+        |a: &Option<Analysis>| -> Option<Optimum> { a.as_ref()?.optimum.as_ref().ok().cloned() };
+    let certified = |o: &Optimum| {
+        matches!(
+            o.certificate.status,
+            PmpStatus::Extremal | PmpStatus::Singular { .. }
+        )
+    };
+    let mut dirty = vec![true; n * n];
+    for _ in 0..8 {
+        let current: Vec<Option<Optimum>> = sweep
+            .points
+            .iter()
+            .map(|p| optimum_of(&p.optimal))
+            .collect();
+        let updates: Vec<(usize, Optimum)> = (0..n * n)
+            .into_par_iter()
+            .filter_map(|k| {
+                if !dirty[k] {
+                    return None;
+                }
+                let own = current[k].as_ref()?;
+                let e = Endpoints {
+                    start,
+                    target: sweep.points[k].phi,
+                };
+                let mut seeds: Vec<&Optimum> = all_neighbours(k % n, k / n, n)
+                    .into_iter()
+                    .filter_map(|nk| current[nk].as_ref())
+                    .filter(|o| (certified(o) && !certified(own)) || o.t_final < 0.98 * own.t_final)
+                    .collect();
+                seeds.sort_by(|a, b| a.t_final.total_cmp(&b.t_final));
+                let mut best: Option<Optimum> = None;
+                for s in seeds.into_iter().take(2) {
+                    if let Ok(o) = crate::optimal::optimize(&arm, &e, &s.control, opts) {
+                        let bar = best.as_ref().map_or(own.t_final, |b| b.t_final);
+                        if o.residual <= opts.residual_tol && o.t_final < bar - 1e-10 {
+                            best = Some(o);
+                        }
+                    }
+                }
+                best.map(|mut o| {
+                    o.certificate.samples = Vec::new();
+                    (k, o)
+                })
+            })
+            .collect();
+        if updates.is_empty() {
+            break;
+        }
+        dirty.iter_mut().for_each(|d| *d = false);
+        for (k, o) in updates {
+            if let Some(a) = sweep.points[k].optimal.as_mut() {
+                a.optimum = Ok(o);
+            }
+            for nk in all_neighbours(k % n, k / n, n) {
+                dirty[nk] = true;
+            }
+        }
+    }
 }
 
 /// Grid coordinate `k` of `n` over `[−e, e]`.
@@ -523,6 +621,7 @@ pub fn sweep(map: &RegionMap, opts: &SweepOptions, tick: &(dyn Fn() + Sync)) -> 
             phi: [xs[k % n], xs[k / n]],
             region: regions[k],
             answer: answers[k].take(),
+            optimal: None,
         })
         .collect();
     Sweep {

@@ -231,3 +231,118 @@ fn bad_figure_paths_exit_2_naming_the_path() {
         assert!(!std::path::Path::new(f).exists(), "{f} written");
     }
 }
+
+#[test]
+fn solve_optimal_json_reports_the_certificate_and_the_optimum() {
+    // NOTES: l = 0.5, target (1, 2): best three-switch T ≈ 2.1317, optimum ≈ 2.054 with two
+    // switchings on each drive.
+    let o = run(&[
+        "solve",
+        "--target",
+        "1,2",
+        "--l",
+        "0.5",
+        "--optimal",
+        "--json",
+        "--params",
+        &params(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "--params conflicts with --l");
+    let o = run(&[
+        "solve",
+        "--target",
+        "1,2",
+        "--l",
+        "0.5",
+        "--optimal",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["pmp"]["status"], "not_extremal");
+    assert!(v["pmp"]["max_violation"].as_f64().unwrap() > 1e-2);
+    let opt = &v["optimal"];
+    for key in [
+        "T",
+        "M1_switches",
+        "M2_switches",
+        "M1_first_sign",
+        "M2_first_sign",
+        "residual",
+        "pmp_status",
+    ] {
+        assert!(opt.get(key).is_some(), "optimal.{key} missing");
+    }
+    assert!(opt["T"].as_f64().unwrap() < 2.06);
+    assert_eq!(opt["M1_switches"].as_array().unwrap().len(), 2);
+    assert_eq!(opt["M2_switches"].as_array().unwrap().len(), 2);
+    assert_eq!(opt["pmp_status"], "extremal");
+    assert!(opt["residual"].as_f64().unwrap() <= 1e-9);
+    assert!([1, -1].contains(&opt["M1_first_sign"].as_i64().unwrap()));
+    assert!(opt.get("seconds").is_none());
+    // With SI parameters the switching times come in seconds too (the paper's arm, l = 0.2:
+    // already optimal).
+    let o = run(&[
+        "solve",
+        "--target",
+        "1,2",
+        "--optimal",
+        "--json",
+        "--params",
+        &params(),
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["pmp"]["status"], "extremal");
+    let s = v["optimal"]["seconds"]["T"].as_f64().unwrap();
+    assert!((s - 2.146970 * 10f64.sqrt()).abs() < 2e-6, "{s}");
+}
+
+#[test]
+fn sweep_optimal_adds_the_columns_and_draws_the_gap() {
+    let d = tempfile::tempdir().unwrap();
+    let csv = d.path().join("g.csv");
+    let out = d.path().join("gap.png");
+    let o = run(&[
+        "sweep",
+        "--optimal",
+        "--l",
+        "0.5",
+        "--grid",
+        "5",
+        "--extent",
+        "2",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    assert_eq!(
+        &header[13..],
+        [
+            "pmp_status",
+            "T_opt",
+            "M1_switch_count",
+            "M2_switch_count",
+            "gap"
+        ]
+    );
+    for line in text.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        if f[2] == "start" {
+            continue;
+        }
+        let (t, t_opt, gap): (f64, f64, f64) = (
+            f[9].parse().unwrap(),
+            f[14].parse().unwrap(),
+            f[17].parse().unwrap(),
+        );
+        assert!(t_opt <= t + 1e-12, "{line}");
+        assert!((gap - (t / t_opt - 1.0)).abs() < 1e-12);
+    }
+    assert_eq!(&std::fs::read(&out).unwrap()[..4], b"\x89PNG");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("maximum principle on"), "{err}");
+}

@@ -160,17 +160,21 @@ pub struct Sensitivity {
     pub d_switch: [Vec<State>; 2],
 }
 
-type Mat4 = [[f64; 4]; 4];
+/// A 4×4 matrix, row-major.
+pub type Mat4 = [[f64; 4]; 4];
 
-fn mat_mul(a: &Mat4, b: &Mat4) -> Mat4 {
+/// `a · b`.
+pub fn mat_mul(a: &Mat4, b: &Mat4) -> Mat4 {
     std::array::from_fn(|i| std::array::from_fn(|j| (0..4).map(|k| a[i][k] * b[k][j]).sum()))
 }
 
-fn mat_vec(a: &Mat4, v: &State) -> State {
+/// `a · v`.
+pub fn mat_vec(a: &Mat4, v: &State) -> State {
     std::array::from_fn(|i| (0..4).map(|k| a[i][k] * v[k]).sum())
 }
 
-const IDENTITY: Mat4 = [
+/// The 4×4 identity.
+pub const IDENTITY: Mat4 = [
     [1.0, 0.0, 0.0, 0.0],
     [0.0, 1.0, 0.0, 0.0],
     [0.0, 0.0, 1.0, 0.0],
@@ -229,6 +233,88 @@ pub fn arc_flows(
         states,
         stms,
     })
+}
+
+/// A sample of the state and of the state-transition matrix of its arc.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StmSample {
+    /// Time.
+    pub t: f64,
+    /// Index of the arc (into [`ArcFlows::stms`]).
+    pub arc: usize,
+    /// State at `t`.
+    pub x: State,
+    /// `Φ(t, b_arc)`, from the start of the arc to `t`.
+    pub phi: Mat4,
+}
+
+/// [`arc_flows`] together with dense samples, about `per_unit` per unit of time and at
+/// least 8 per arc, both ends of every arc included (from the 7th-order dense output).
+pub fn stm_samples(
+    arm: &Arm,
+    x0: State,
+    u: &Relay,
+    per_unit: f64,
+    tol: Tolerance,
+) -> Result<(ArcFlows, Vec<StmSample>), IntegrationError> {
+    let times = u.boundaries();
+    let mut states = vec![x0];
+    let mut stms = Vec::with_capacity(times.len());
+    let mut out = Vec::new();
+    let mut h = 0.0;
+    for (k, w) in times.windows(2).enumerate() {
+        let (t0, t1) = (w[0], w[1]);
+        let x = *states.last().expect("non-empty");
+        let mut y = [0.0; 20];
+        y[..4].copy_from_slice(&x);
+        for i in 0..4 {
+            y[4 + 5 * i] = 1.0;
+        }
+        let m = u.torque(t0);
+        let n = ((t1 - t0) * per_unit).ceil().max(8.0) as usize;
+        let grid: Vec<f64> = (0..=n)
+            .map(|j| t0 + (t1 - t0) * j as f64 / n as f64)
+            .collect();
+        let mut next = 0;
+        let unpack = |t: f64, y: &[f64; 20]| StmSample {
+            t,
+            arc: k,
+            x: [y[0], y[1], y[2], y[3]],
+            phi: std::array::from_fn(|i| std::array::from_fn(|j| y[4 + 4 * i + j])),
+        };
+        out.push(unpack(t0, &y));
+        next += 1;
+        let end = integrate(
+            &StmFlow { arm, m },
+            t0,
+            y,
+            t1,
+            options(tol, h, 4),
+            true,
+            |_, _, s1, _, dense| {
+                let dense = dense.expect("dense output requested");
+                while next < n && grid[next] <= s1 {
+                    out.push(unpack(grid[next], &dense.at(grid[next])));
+                    next += 1;
+                }
+                Flow::Continue
+            },
+        )?;
+        h = end.h_next;
+        out.push(unpack(t1, &end.y));
+        states.push([end.y[0], end.y[1], end.y[2], end.y[3]]);
+        stms.push(std::array::from_fn(|i| {
+            std::array::from_fn(|j| end.y[4 + 4 * i + j])
+        }));
+    }
+    Ok((
+        ArcFlows {
+            times,
+            states,
+            stms,
+        },
+        out,
+    ))
 }
 
 /// End state and its derivatives with respect to T and to every switching time.

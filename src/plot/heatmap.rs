@@ -190,8 +190,15 @@ pub fn draw_heatmap<DB: DrawingBackend>(
             BLACK.stroke_width(1),
         ))
         .map_err(err)?;
+        // `+ 0.0` and the threshold keep a rounded zero from printing as "-0.000".
+        let v = lo + f * (hi - lo);
+        let v = if v.abs() < 5e-4 * (hi - lo).abs().max(1e-300) {
+            0.0
+        } else {
+            v + 0.0
+        };
         bar.draw(&Text::new(
-            format!("{:.3}", lo + f * (hi - lo)),
+            format!("{v:.3}"),
             (x0 + 38, y),
             font(15.0).pos(Pos::new(HPos::Left, VPos::Center)),
         ))

@@ -1,0 +1,587 @@
+//! The true time-optimal relay control: switching-time optimisation with structure
+//! changes driven by the certificate.
+//!
+//! Unknowns are the arc durations of each drive, `d_{i,k} ≥ 0` (simple bounds keep the
+//! ordering), with `T = Σ_k d_{1,k}`. Constraints: the end conditions (3.2),
+//! `x(T) = x_f`, and `Σ_k d_{2,k} = T`. The objective is T. Each iteration restores
+//! feasibility by minimum-norm Gauss–Newton steps, then takes a Newton step on T in the
+//! null space of the constraint Jacobian (reduced Hessian of the Lagrangian by finite
+//! differences of exact gradients from the variational equations). An arc that shrinks
+//! to zero is removed. At a stationary point the certificate decides: an extremal ends
+//! the search; otherwise a needle of the opposite sign is inserted where a switching
+//! function disagrees most with its control (first-order gain `2 M_i⁰ |σ_i|`), and the
+//! optimisation continues with the richer structure.
+
+use nalgebra::{DMatrix, DVector};
+use thiserror::Error;
+
+use super::certificate::{Certificate, CertifyOptions, PmpStatus, certify, normalized};
+use crate::control::Relay;
+use crate::integrate::{self, IntegrationError, Tolerance};
+use crate::model::{Arm, Endpoints, State};
+
+/// Options of the optimisation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OptimumOptions {
+    /// Integration tolerance.
+    pub tol: Tolerance,
+    /// Largest `max |(3.2)|` of the result, by re-simulation at a 100× tighter tolerance.
+    pub residual_tol: f64,
+    /// Largest number of needle insertions.
+    pub max_needles: usize,
+    /// Iteration limit of one switching-time optimisation.
+    pub max_iter: usize,
+    /// Options of the certificate.
+    pub certify: CertifyOptions,
+}
+
+impl Default for OptimumOptions {
+    fn default() -> Self {
+        Self {
+            tol: integrate::DEFAULT_TOL,
+            residual_tol: 1e-9,
+            max_needles: 8,
+            max_iter: 80,
+            certify: CertifyOptions::default(),
+        }
+    }
+}
+
+/// Why no optimum could be reported.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum OptimumFailure {
+    /// The integrator failed.
+    #[error("integration failed: {0}")]
+    Integration(#[from] IntegrationError),
+    /// Feasibility could not be restored.
+    #[error("the end conditions could not be restored: max |(3.2)| = {residual:.3e}")]
+    Restoration {
+        /// Residual reached.
+        residual: f64,
+    },
+}
+
+/// The result: the best relay control found and its certificate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Optimum {
+    /// The control (normalised: no switches at 0 or T).
+    pub control: Relay,
+    /// Its T.
+    pub t_final: f64,
+    /// `max |(3.2)|` by re-simulation at the verification tolerance.
+    pub residual: f64,
+    /// Its certificate (`extremal` when the search succeeded).
+    pub certificate: Certificate,
+    /// Needles inserted.
+    pub needles: usize,
+    /// Why the search stopped short of an extremal, when it did (e.g. the pattern of a
+    /// singular arc: ever more switchings bunching up for ever smaller gains).
+    pub note: Option<String>,
+    /// Iterations of the switching-time optimisation, all structures together.
+    pub iterations: usize,
+}
+
+/// Arc durations of both drives and the fixed first signs.
+#[derive(Debug, Clone, PartialEq)]
+struct Durations {
+    first: [i8; 2],
+    limits: [f64; 2],
+    d: [Vec<f64>; 2],
+}
+
+impl Durations {
+    fn from_relay(u: &Relay) -> Self {
+        let d = std::array::from_fn(|i| {
+            let mut prev = 0.0;
+            let mut out: Vec<f64> = u
+                .switches(i)
+                .iter()
+                .map(|&s| {
+                    let v = s - prev;
+                    prev = s;
+                    v
+                })
+                .collect();
+            out.push(u.t_final() - prev);
+            out
+        });
+        Self {
+            first: u.first_sign(),
+            limits: u.limits(),
+            d,
+        }
+    }
+
+    fn t_final(&self) -> f64 {
+        self.d[0].iter().sum()
+    }
+
+    fn len(&self) -> usize {
+        self.d[0].len() + self.d[1].len()
+    }
+
+    fn flat(&self) -> Vec<f64> {
+        self.d[0].iter().chain(&self.d[1]).copied().collect()
+    }
+
+    fn with_flat(&self, v: &[f64]) -> Self {
+        let n0 = self.d[0].len();
+        Self {
+            first: self.first,
+            limits: self.limits,
+            d: [v[..n0].to_vec(), v[n0..].to_vec()],
+        }
+    }
+
+    /// The relay: M2's switches clamped into `[0, T]` (the constraint `Σ d₂ = T` makes
+    /// that a no-op at feasible points).
+    fn relay(&self) -> Relay {
+        let t = self.t_final().max(0.0);
+        let switches = std::array::from_fn(|i| {
+            let mut acc = 0.0;
+            let n = self.d[i].len() - 1;
+            self.d[i][..n]
+                .iter()
+                .map(|v| {
+                    acc += v.max(0.0);
+                    acc.min(t)
+                })
+                .collect()
+        });
+        Relay::new(self.limits, self.first, switches, t).expect("ordered by construction")
+    }
+}
+
+/// Constraint values `c` (5) and Jacobian `J` (5 × n) at `dur`.
+fn constraints(
+    arm: &Arm,
+    e: &Endpoints,
+    dur: &Durations,
+    tol: Tolerance,
+) -> Result<(DVector<f64>, DMatrix<f64>), IntegrationError> {
+    let u = dur.relay();
+    let s = integrate::sensitivity(arm, e.x0(), &u, tol)?;
+    let xf = e.x_target();
+    let n0 = dur.d[0].len();
+    let n = dur.len();
+    let mut c = DVector::zeros(5);
+    for i in 0..4 {
+        c[i] = s.x_final[i] - xf[i];
+    }
+    c[4] = dur.d[0].iter().sum::<f64>() - dur.d[1].iter().sum::<f64>();
+    let mut j = DMatrix::zeros(5, n);
+    // ∂x(T)/∂d_{i,k} = Σ_{switches j ≥ k of drive i} ∂x/∂τ_{i,j} (+ ∂x/∂T for drive 1).
+    for drive in 0..2 {
+        let sw = &s.d_switch[drive];
+        let offset = if drive == 0 { 0 } else { n0 };
+        let arcs = dur.d[drive].len();
+        let mut acc: State = if drive == 0 { s.d_final_time } else { [0.0; 4] };
+        for k in (0..arcs).rev() {
+            if k < sw.len() {
+                for r in 0..4 {
+                    acc[r] += sw[k][r];
+                }
+            }
+            for r in 0..4 {
+                j[(r, offset + k)] = acc[r];
+            }
+            j[(4, offset + k)] = if drive == 0 { 1.0 } else { -1.0 };
+        }
+    }
+    Ok((c, j))
+}
+
+fn inf_norm(v: &DVector<f64>) -> f64 {
+    v.iter().fold(0.0, |m, x| m.max(x.abs()))
+}
+
+/// Minimum-norm Gauss–Newton restoration of `c = 0` with `d ≥ 0`; the durations listed in
+/// `frozen` keep their values, and a duration at its bound that a step would push below it
+/// is frozen too (active set).
+fn restore(
+    arm: &Arm,
+    e: &Endpoints,
+    dur: &Durations,
+    tol: Tolerance,
+    aim: f64,
+    frozen: &[usize],
+    max_iter: usize,
+) -> Result<(Durations, DMatrix<f64>), OptimumFailure> {
+    let mut cur = dur.clone();
+    let (mut c, mut j) = constraints(arm, e, &cur, tol)?;
+    for _ in 0..max_iter {
+        let res = inf_norm(&c);
+        if res <= aim {
+            return Ok((cur, j));
+        }
+        let base = cur.flat();
+        let mut fixed: Vec<bool> = (0..base.len()).map(|i| frozen.contains(&i)).collect();
+        let mut step = DVector::zeros(base.len());
+        for _ in 0..base.len() {
+            let mut jf = j.clone();
+            for (col, f) in fixed.iter().enumerate() {
+                if *f {
+                    jf.column_mut(col).fill(0.0);
+                }
+            }
+            let svd = jf.svd(true, true);
+            step = svd
+                .solve(&(-&c), 1e-12 * svd.singular_values.max())
+                .map_err(|_| OptimumFailure::Restoration { residual: res })?;
+            let newly: Vec<usize> = (0..base.len())
+                .filter(|&i| !fixed[i] && base[i] <= 0.0 && step[i] < 0.0)
+                .collect();
+            if newly.is_empty() {
+                break;
+            }
+            for i in newly {
+                fixed[i] = true;
+            }
+        }
+        // Backtrack until the residual drops (bounds clamp negative durations to 0).
+        let mut alpha = 1.0;
+        let mut improved = false;
+        for _ in 0..8 {
+            let trial: Vec<f64> = base
+                .iter()
+                .zip(step.iter())
+                .map(|(v, s)| (v + alpha * s).max(0.0))
+                .collect();
+            let cand = cur.with_flat(&trial);
+            let (c2, j2) = constraints(arm, e, &cand, tol)?;
+            if inf_norm(&c2) < res {
+                cur = cand;
+                c = c2;
+                j = j2;
+                improved = true;
+                break;
+            }
+            alpha *= 0.5;
+        }
+        if !improved {
+            break;
+        }
+    }
+    let res = inf_norm(&c);
+    if res <= aim {
+        return Ok((cur, j));
+    }
+    Err(OptimumFailure::Restoration { residual: res })
+}
+
+/// The structure without arcs of drive durations at most `eps` (normalised relay).
+fn without_short_arcs(dur: &Durations, eps: f64) -> Durations {
+    let mut d = dur.clone();
+    for drive in 0..2 {
+        for v in d.d[drive].iter_mut() {
+            if *v <= eps {
+                *v = 0.0;
+            }
+        }
+    }
+    Durations::from_relay(&normalized_exact(&d.relay()))
+}
+
+/// [`normalized`] with exact coincidence (zero-length arcs only).
+fn normalized_exact(u: &Relay) -> Relay {
+    let t_final = u.t_final();
+    let mut first = u.first_sign();
+    let switches = std::array::from_fn(|d| {
+        let mut out: Vec<f64> = Vec::new();
+        for &s in u.switches(d) {
+            if s <= 0.0 {
+                first[d] = -first[d];
+            } else if s < t_final {
+                if out.last() == Some(&s) {
+                    out.pop();
+                } else {
+                    out.push(s);
+                }
+            }
+        }
+        out
+    });
+    Relay::new(u.limits(), first, switches, t_final).expect("a subset of valid switches")
+}
+
+/// Minimises T for a structure (first signs and switch counts), starting from a
+/// feasible point; arcs are removed when a step is blocked by their bound. Returns the
+/// best feasible point reached and the iterations.
+fn optimise_structure(
+    arm: &Arm,
+    e: &Endpoints,
+    start: (Durations, DMatrix<f64>),
+    opts: &OptimumOptions,
+) -> Result<(Durations, usize), OptimumFailure> {
+    let aim = 1e-2 * opts.residual_tol;
+    let (mut cur, mut j) = start;
+    let mut iterations = 0;
+    // Step length that worked last time (grown after a success): far from the optimum
+    // the first trial is not wasted on a full step.
+    let mut reach: f64 = 1.0;
+    for _ in 0..opts.max_iter {
+        iterations += 1;
+        let n = cur.len();
+        let n0 = cur.d[0].len();
+        let g = DVector::from_fn(n, |k, _| if k < n0 { 1.0 } else { 0.0 });
+        let svd = j.clone().svd(false, false);
+        let s_max = svd.singular_values.max();
+        let rank = svd
+            .singular_values
+            .iter()
+            .filter(|&&v| v > 1e-10 * s_max)
+            .count();
+        if rank >= n {
+            break;
+        }
+        let all_v = full_right_basis(&j);
+        let z = all_v.columns(rank, n - rank).into_owned();
+        let r = z.transpose() * &g;
+        if r.norm() <= 1e-10 {
+            break;
+        }
+        // Multipliers μ with Jᵀμ ≈ −g, and the reduced Hessian of μᵀc by differences.
+        let mu = j
+            .transpose()
+            .svd(true, true)
+            .solve(&(-&g), 1e-12 * s_max)
+            .unwrap_or_else(|_| DVector::zeros(5));
+        let base_gl = j.transpose() * &mu;
+        let h = 1e-6 * cur.t_final().max(1.0);
+        let k = z.ncols();
+        let mut wz = DMatrix::zeros(n, k);
+        for col in 0..k {
+            let shifted: Vec<f64> = cur
+                .flat()
+                .iter()
+                .enumerate()
+                .map(|(i, v)| v + h * z[(i, col)])
+                .collect();
+            let (_, jp) = constraints(arm, e, &cur.with_flat(&shifted), opts.tol)?;
+            wz.set_column(col, &((jp.transpose() * &mu - &base_gl) / h));
+        }
+        let hr = z.transpose() * &wz;
+        let hr = (&hr + hr.transpose()) * 0.5;
+        let t_now = cur.t_final();
+        let step_red = match hr.clone().cholesky().map(|ch| -ch.solve(&r)) {
+            Some(s) if s.norm() <= 0.5 * t_now => s,
+            _ => -&r * (0.05 * t_now / r.norm().max(1e-300)),
+        };
+        let step = &z * &step_red;
+        let predicted = -r.dot(&step_red);
+        // Largest step keeping every duration ≥ 0, and the arcs that block it.
+        let base = cur.flat();
+        let mut alpha_max: f64 = 1.0;
+        for (v, s) in base.iter().zip(step.iter()) {
+            if *s < 0.0 {
+                alpha_max = alpha_max.min(-v / s);
+            }
+        }
+        let mut alpha = alpha_max.min(reach);
+        let mut accepted = false;
+        for _ in 0..10 {
+            let trial: Vec<f64> = base
+                .iter()
+                .zip(step.iter())
+                .map(|(v, s)| (v + alpha * s).max(0.0))
+                .collect();
+            let mut cand = cur.with_flat(&trial);
+            // A step that reaches a bound removes that arc (the structure changes).
+            if alpha == alpha_max && alpha_max < 1.0 && alpha_max <= reach {
+                cand = without_short_arcs(&cand, 1e-12 * t_now);
+            }
+            if let Ok((restored, jr)) = restore(arm, e, &cand, opts.tol, aim, &[], 6) {
+                let t_new = restored.t_final();
+                if t_new < t_now && t_now - t_new >= 1e-4 * alpha * predicted.max(0.0) {
+                    cur = restored;
+                    j = jr;
+                    accepted = true;
+                    reach = (2.0 * alpha).min(1.0);
+                    break;
+                }
+            }
+            alpha *= 0.5;
+        }
+        if !accepted {
+            break;
+        }
+    }
+    Ok((cur, iterations))
+}
+
+/// All right singular vectors of `j` (columns), ordered by decreasing singular value,
+/// completed to a basis of Rⁿ.
+fn full_right_basis(j: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = j.ncols();
+    // The SVD of the square JᵀJ gives a full orthonormal basis.
+    let jtj = j.transpose() * j;
+    let eig = jtj.symmetric_eigen();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    DMatrix::from_fn(n, n, |r, c| eig.eigenvectors[(r, order[c])])
+}
+
+/// Inserts a needle of the opposite sign for `drive` (0 or 1) at time `t`, of width `w`
+/// (inside the arc of that drive that holds t). Returns the durations and the index of
+/// the needle's own duration among them.
+fn with_needle(u: &Relay, drive: usize, t: f64, w: f64) -> (Durations, usize) {
+    let t_final = u.t_final();
+    let mut sw: [Vec<f64>; 2] = [u.switches(0).to_vec(), u.switches(1).to_vec()];
+    let list = &sw[drive];
+    let lo = list.iter().copied().filter(|&s| s <= t).fold(0.0, f64::max);
+    let hi = list
+        .iter()
+        .copied()
+        .filter(|&s| s > t)
+        .fold(t_final, f64::min);
+    let w = w.min(0.5 * (hi - lo));
+    let a = (t - 0.5 * w).clamp(lo, hi - w);
+    let b = a + w;
+    sw[drive].push(a);
+    sw[drive].push(b);
+    sw[drive].sort_by(f64::total_cmp);
+    let relay = normalized_exact(
+        &Relay::new(u.limits(), u.first_sign(), sw, t_final).expect("inside [0, T]"),
+    );
+    let dur = Durations::from_relay(&relay);
+    // The needle is the arc of `drive` that starts at a (or the first arc if a = 0).
+    let mut start = 0.0;
+    let mut index = 0;
+    for (k, d) in dur.d[drive].iter().enumerate() {
+        if (start - a).abs() <= 1e-12 * t_final.max(1.0) {
+            index = k;
+            break;
+        }
+        start += d;
+    }
+    let offset = if drive == 0 { 0 } else { dur.d[0].len() };
+    (dur, offset + index)
+}
+
+/// Searches the time-optimal relay control from `start` (e.g. the best three-switch
+/// control): optimise the switching times, certify, insert a needle where the maximum
+/// principle is violated, repeat until the certificate says `extremal`.
+///
+/// ```
+/// use regionmap::{model::{Arm, Endpoints}, optimal, solve};
+/// // NOTES: at l = 0.5, target (1, 2), the optimum (≈ 2.054) beats the best three-switch
+/// // control (≈ 2.1317), with two switchings on each drive.
+/// let arm = Arm::paper().with_l(0.5).unwrap();
+/// let e = Endpoints::from_origin([1.0, 2.0]);
+/// let best = solve::solve(&arm, &e, &Default::default()).best().cloned().unwrap();
+/// let u = best.mode.relay(&arm, best.times).unwrap();
+/// let opt = optimal::optimize(&arm, &e, &u, &Default::default()).unwrap();
+/// assert_eq!(opt.certificate.status.name(), "extremal");
+/// assert!(opt.t_final < 2.06 && opt.control.switch_counts() == [2, 2]);
+/// ```
+pub fn optimize(
+    arm: &Arm,
+    e: &Endpoints,
+    start: &Relay,
+    opts: &OptimumOptions,
+) -> Result<Optimum, OptimumFailure> {
+    let verify_tol = crate::solve::verification_tol(opts.tol);
+    let aim = 1e-2 * opts.residual_tol;
+    let xf = e.x_target();
+    let finish = |u: Relay, needles: usize, iterations: usize| -> Result<Optimum, OptimumFailure> {
+        let x = integrate::final_state(arm, e.x0(), &u, verify_tol)?;
+        let residual = (0..4).fold(0.0f64, |m, i| m.max((x[i] - xf[i]).abs()));
+        let certificate = certify(arm, e, &u, &opts.certify)?;
+        Ok(Optimum {
+            t_final: u.t_final(),
+            control: u,
+            residual,
+            certificate,
+            needles,
+            iterations,
+            note: None,
+        })
+    };
+    let start = normalized(start);
+    let mut iterations = 0;
+    let mut point = restore(
+        arm,
+        e,
+        &Durations::from_relay(&start),
+        opts.tol,
+        aim,
+        &[],
+        15,
+    )?;
+    let mut best = finish(normalized(&point.0.relay()), 0, 0)?;
+    let settled = |o: &Optimum| {
+        o.residual <= opts.residual_tol
+            && matches!(
+                o.certificate.status,
+                PmpStatus::Extremal | PmpStatus::Singular { .. }
+            )
+    };
+    for needles in 0..=opts.max_needles {
+        let (found, it) = optimise_structure(arm, e, point, opts)?;
+        iterations += it;
+        // Arcs far shorter than the motion that cost nothing to drop are round-off.
+        let mut found = found;
+        let pruned = without_short_arcs(&found, 1e-6 * found.t_final());
+        if pruned != found {
+            if let Ok((p, jp)) = restore(arm, e, &pruned, opts.tol, aim, &[], 15) {
+                if p.t_final() <= found.t_final() + 1e-10 {
+                    found = optimise_structure(arm, e, (p, jp), opts)?.0;
+                }
+            }
+        }
+        let candidate = finish(normalized(&found.relay()), needles, iterations)?;
+        let gain = best.t_final - candidate.t_final;
+        let usable = candidate.residual <= opts.residual_tol;
+        if usable && gain >= -1e-12 {
+            best = candidate;
+        }
+        // Stop when certified, out of needles, or when a needle bought (next to) nothing:
+        // ever smaller gains from ever more switches mark a singular arc, where relay
+        // controls only approach the optimum.
+        let negligible = needles > 0 && !(usable && gain > 1e-8 * best.t_final);
+        if settled(&best) || needles == opts.max_needles || negligible {
+            if !settled(&best) {
+                let (d, t) = best.certificate.violation_at.unwrap_or((0, 0.0));
+                best.note = Some(if negligible {
+                    format!(
+                        "stopped: the last needle gained {gain:.1e} in T; remaining violation {:.1e} of σ{d} near t = {t:.4} \
+                         (switchings bunching up there suggest a singular arc, which relay controls only approach)",
+                        best.certificate.max_violation
+                    )
+                } else {
+                    format!("stopped after {needles} needles")
+                });
+            }
+            break;
+        }
+        // A needle where the maximum principle is violated most; narrower if the end
+        // conditions cannot be restored after it.
+        let Some((drive, t)) = best.certificate.violation_at else {
+            break;
+        };
+        if best.control.switch_counts().iter().sum::<usize>() + 2 > MAX_SWITCHES {
+            best.note = Some(format!("stopped: more than {MAX_SWITCHES} switchings"));
+            break;
+        }
+        let mut next = None;
+        for width in [1e-3, 1e-4, 1e-5] {
+            let (dur, needle) = with_needle(&best.control, drive - 1, t, width * best.t_final);
+            // Restore with the needle's width held, so that feasibility is not bought by
+            // undoing it; the optimisation then grows or drops it.
+            if let Ok(p) = restore(arm, e, &dur, opts.tol, aim, &[needle], 15) {
+                next = Some(p);
+                break;
+            }
+        }
+        let Some(p) = next else {
+            best.note = Some("stopped: no needle could be inserted feasibly".into());
+            break;
+        };
+        point = p;
+    }
+    best.iterations = iterations;
+    Ok(best)
+}
+
+/// Largest total number of switchings the search builds (beyond it, it stops).
+pub const MAX_SWITCHES: usize = 12;
