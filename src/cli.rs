@@ -713,40 +713,6 @@ fn run_sweep(a: &SweepArgs) -> Result<u8, CliError> {
     Ok(0)
 }
 
-/// The T-map of a sweep (seconds with a scale).
-pub fn tmap<'a>(map: &'a RegionMap, sweep: &Sweep, scale: Option<Scale>) -> plot::Heatmap<'a> {
-    let f = scale.map_or(1.0, |s| s.time);
-    let arm = map.boundary.arm;
-    plot::Heatmap {
-        n: sweep.n,
-        extent: sweep.extent,
-        values: sweep
-            .points
-            .iter()
-            .map(|p| {
-                p.answer
-                    .as_ref()
-                    .and_then(|a| a.best())
-                    .map(|s| s.times.t_final * f)
-            })
-            .collect(),
-        boundary: &map.boundary,
-        title: format!(
-            "T of the fastest three-switch control: l = {}, I1 = {:.4}, I2 = {:.4}, M1⁰/M2⁰ = {}",
-            arm.l(),
-            arm.i1(),
-            arm.i2(),
-            arm.m1_max()
-        ),
-        bar_label: if scale.is_some() {
-            "T, s".into()
-        } else {
-            "T".into()
-        },
-        missing_label: "no solution".into(),
-    }
-}
-
 /// One target, classified by Φ0(l) traced over a box just large enough for the start
 /// and the target (the closed-form regions if the map cannot be built).
 fn answer_for(arm: &Arm, e: &Endpoints, opts: &SolverOptions) -> Answer {
@@ -766,34 +732,78 @@ fn answer_for(arm: &Arm, e: &Endpoints, opts: &SolverOptions) -> Answer {
     }
 }
 
-/// The gap map of an analysed sweep.
-pub fn gap_map<'a>(map: &'a RegionMap, sweep: &Sweep) -> plot::Heatmap<'a> {
+/// A heatmap of `values` over a sweep's grid, with the arm in the title.
+fn heatmap<'a>(
+    map: &'a RegionMap,
+    sweep: &Sweep,
+    values: Vec<Option<f64>>,
+    what: &str,
+    bar_label: &str,
+    missing_label: &str,
+) -> plot::Heatmap<'a> {
     let arm = map.boundary.arm;
     plot::Heatmap {
         n: sweep.n,
         extent: sweep.extent,
-        values: sweep
-            .points
-            .iter()
-            .map(|p| {
-                let t = p.answer.as_ref().and_then(|a| a.best())?.times.t_final;
-                if t == 0.0 {
-                    return Some(0.0);
-                }
-                p.optimal.as_ref()?.gap(t)
-            })
-            .collect(),
+        values,
         boundary: &map.boundary,
         title: format!(
-            "Gap of the three-switch control, T/T_opt − 1: l = {}, I1 = {:.4}, I2 = {:.4}, M1⁰/M2⁰ = {}",
+            "{what}: l = {}, I1 = {:.4}, I2 = {:.4}, M1⁰/M2⁰ = {}",
             arm.l(),
             arm.i1(),
             arm.i2(),
             arm.m1_max()
         ),
-        bar_label: "T/T_opt − 1".into(),
-        missing_label: "no optimum".into(),
+        bar_label: bar_label.into(),
+        missing_label: missing_label.into(),
     }
+}
+
+/// The T of a grid point's fastest three-switch solution.
+fn t_three_switch(p: &map::GridPoint) -> Option<f64> {
+    Some(p.answer.as_ref()?.best()?.times.t_final)
+}
+
+/// The T-map of a sweep (seconds with a scale).
+pub fn tmap<'a>(map: &'a RegionMap, sweep: &Sweep, scale: Option<Scale>) -> plot::Heatmap<'a> {
+    let f = scale.map_or(1.0, |s| s.time);
+    let values = sweep
+        .points
+        .iter()
+        .map(|p| t_three_switch(p).map(|t| t * f))
+        .collect();
+    let bar = if scale.is_some() { "T, s" } else { "T" };
+    heatmap(
+        map,
+        sweep,
+        values,
+        "T of the fastest three-switch control",
+        bar,
+        "no solution",
+    )
+}
+
+/// The gap map of an analysed sweep.
+pub fn gap_map<'a>(map: &'a RegionMap, sweep: &Sweep) -> plot::Heatmap<'a> {
+    let values = sweep
+        .points
+        .iter()
+        .map(|p| {
+            let t = t_three_switch(p)?;
+            if t == 0.0 {
+                return Some(0.0);
+            }
+            p.optimal.as_ref()?.gap(t)
+        })
+        .collect();
+    heatmap(
+        map,
+        sweep,
+        values,
+        "Gap of the three-switch control, T/T_opt − 1",
+        "T/T_opt − 1",
+        "no optimum",
+    )
 }
 
 /// Shares of certificate outcomes, optima found, and the largest gap.

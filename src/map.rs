@@ -441,7 +441,7 @@ pub fn analyse_sweep(
     opts: &crate::optimal::OptimumOptions,
     tick: &(dyn Fn() + Sync),
 ) {
-    use crate::optimal::{Analysis, Optimum, PmpStatus};
+    use crate::optimal::{Optimum, PmpStatus};
     let arm = map.boundary.arm;
     let start = map.boundary.start;
     let n = sweep.n;
@@ -463,66 +463,111 @@ pub fn analyse_sweep(
         }
         tick();
     });
-    let optimum_of =
-        |a: &Option<Analysis>| -> Option<Optimum> { a.as_ref()?.optimum.as_ref().ok().cloned() };
     let certified = |o: &Optimum| {
         matches!(
             o.certificate.status,
             PmpStatus::Extremal | PmpStatus::Singular { .. }
         )
     };
-    let mut dirty = vec![true; n * n];
-    for _ in 0..8 {
-        let current: Vec<Option<Optimum>> = sweep
-            .points
-            .iter()
-            .map(|p| optimum_of(&p.optimal))
-            .collect();
-        let updates: Vec<(usize, Optimum)> = (0..n * n)
-            .into_par_iter()
-            .filter_map(|k| {
-                if !dirty[k] {
-                    return None;
-                }
-                let own = current[k].as_ref()?;
-                let e = Endpoints {
-                    start,
-                    target: sweep.points[k].phi,
-                };
-                let mut seeds: Vec<&Optimum> = all_neighbours(k % n, k / n, n)
-                    .into_iter()
-                    .filter_map(|nk| current[nk].as_ref())
-                    .filter(|o| (certified(o) && !certified(own)) || o.t_final < 0.98 * own.t_final)
-                    .collect();
-                seeds.sort_by(|a, b| a.t_final.total_cmp(&b.t_final));
-                let mut best: Option<Optimum> = None;
-                for s in seeds.into_iter().take(2) {
-                    if let Ok(o) = crate::optimal::optimize(&arm, &e, &s.control, opts) {
-                        let bar = best.as_ref().map_or(own.t_final, |b| b.t_final);
-                        if o.residual <= opts.residual_tol && o.t_final < bar - 1e-10 {
-                            best = Some(o);
-                        }
+    passes(
+        n,
+        8,
+        &mut sweep.points,
+        |points: &Vec<GridPoint>, k| {
+            let own = optimum_of(&points[k])?;
+            let e = Endpoints {
+                start,
+                target: points[k].phi,
+            };
+            let mut seeds: Vec<&Optimum> = all_neighbours(k % n, k / n, n)
+                .into_iter()
+                .filter_map(|nk| optimum_of(&points[nk]))
+                .filter(|o| (certified(o) && !certified(own)) || o.t_final < 0.98 * own.t_final)
+                .collect();
+            seeds.sort_by(|a, b| a.t_final.total_cmp(&b.t_final));
+            let mut best: Option<Optimum> = None;
+            for s in seeds.into_iter().take(2) {
+                if let Ok(o) = crate::optimal::optimize(&arm, &e, &s.control, opts) {
+                    let bar = best.as_ref().map_or(own.t_final, |b| b.t_final);
+                    if o.residual <= opts.residual_tol && o.t_final < bar - 1e-10 {
+                        best = Some(o);
                     }
                 }
-                best.map(|mut o| {
-                    o.certificate.samples = Vec::new();
-                    (k, o)
-                })
+            }
+            best.map(|mut o| {
+                o.certificate.samples = Vec::new();
+                o
             })
-            .collect();
-        if updates.is_empty() {
-            break;
-        }
-        dirty.iter_mut().for_each(|d| *d = false);
-        for (k, o) in updates {
-            if let Some(a) = sweep.points[k].optimal.as_mut() {
+        },
+        |points, k, o| {
+            if let Some(a) = points[k].optimal.as_mut() {
                 a.optimum = Ok(o);
             }
+        },
+    );
+}
+
+/// The optimum found at a grid point, if any.
+fn optimum_of(p: &GridPoint) -> Option<&crate::optimal::Optimum> {
+    p.optimal.as_ref()?.optimum.as_ref().ok()
+}
+
+/// Grid passes in the manner of Jacobi: `propose(state, k)` suggests a new value for
+/// point `k` from the state the previous pass left; a pass's proposals are applied
+/// together, and only the neighbours of changed points are looked at again, until a pass
+/// changes nothing or `max` passes are done. The outcome does not depend on the number of
+/// threads.
+fn passes<S: Sync, T: Send>(
+    n: usize,
+    max: usize,
+    state: &mut S,
+    propose: impl Fn(&S, usize) -> Option<T> + Sync,
+    mut apply: impl FnMut(&mut S, usize, T),
+) {
+    let mut dirty = vec![true; n * n];
+    for _ in 0..max {
+        let current: &S = state;
+        let updates: Vec<(usize, T)> = (0..n * n)
+            .into_par_iter()
+            .filter(|&k| dirty[k])
+            .filter_map(|k| propose(current, k).map(|t| (k, t)))
+            .collect();
+        if updates.is_empty() {
+            return;
+        }
+        dirty.iter_mut().for_each(|d| *d = false);
+        for (k, t) in updates {
+            apply(state, k, t);
             for nk in all_neighbours(k % n, k / n, n) {
                 dirty[nk] = true;
             }
         }
     }
+}
+
+/// The answer with the candidates of its region's kind offered to `retry` (which
+/// returns a better solution, or nothing); `None` when none improved.
+fn revised(
+    a: &Answer,
+    mut retry: impl FnMut(&solve::Candidate) -> Option<solve::ModeSolution>,
+) -> Option<Answer> {
+    let kind = a.region.kind()?;
+    let mut changed = a.clone();
+    let mut any = false;
+    for c in changed
+        .candidates
+        .iter_mut()
+        .filter(|c| c.mode.kind == kind)
+    {
+        if let Some(s) = retry(c) {
+            c.outcome = Ok(s);
+            any = true;
+        }
+    }
+    any.then(|| {
+        changed.recompute_best();
+        changed
+    })
 }
 
 /// Grid coordinate `k` of `n` over `[−e, e]`.
@@ -643,7 +688,7 @@ fn repair(
     opts: &SweepOptions,
     n: usize,
     xs: &[f64],
-    answers: &mut [Option<Answer>],
+    answers: &mut Vec<Option<Answer>>,
 ) {
     let arm = map.boundary.arm;
     let start = map.boundary.start;
@@ -658,78 +703,50 @@ fn repair(
             .and_then(|c| c.outcome.as_ref().ok())
             .cloned()
     };
-    // Only points next to a change of the previous pass can improve.
-    let mut dirty = vec![true; n * n];
-    for _ in 0..64 {
-        let updates: Vec<(usize, Answer)> = (0..n * n)
-            .into_par_iter()
-            .filter_map(|k| {
-                if !dirty[k] {
+    passes(
+        n,
+        64,
+        answers,
+        |answers: &Vec<Option<Answer>>, k| {
+            let a = answers[k].as_ref()?;
+            let (i, j) = (k % n, k / n);
+            let e = Endpoints {
+                start,
+                target: [xs[i], xs[j]],
+            };
+            revised(a, |c| {
+                let own = c
+                    .outcome
+                    .as_ref()
+                    .map_or(f64::INFINITY, |s| s.times.t_final);
+                let mut seeds: Vec<(f64, Seed)> = all_neighbours(i, j, n)
+                    .into_iter()
+                    .filter_map(|nk| {
+                        let na = answers[nk].as_ref()?;
+                        if na.region != a.region {
+                            return None;
+                        }
+                        let s = solution_of(na, c.mode)?;
+                        (s.times.t_final < own * (1.0 - DESCENT_GAP)).then(|| {
+                            (
+                                s.times.t_final,
+                                Seed::from_solution([xs[nk % n], xs[nk / n]], &s),
+                            )
+                        })
+                    })
+                    .collect();
+                if seeds.is_empty() {
                     return None;
                 }
-                let a = answers[k].as_ref()?;
-                let kind = a.region.kind()?;
-                let (i, j) = (k % n, k / n);
-                let e = Endpoints {
-                    start,
-                    target: [xs[i], xs[j]],
-                };
-                let mut changed = a.clone();
-                let mut any = false;
-                for c in changed
-                    .candidates
-                    .iter_mut()
-                    .filter(|c| c.mode.kind == kind)
-                {
-                    let own = c
-                        .outcome
-                        .as_ref()
-                        .map_or(f64::INFINITY, |s| s.times.t_final);
-                    let mut seeds: Vec<(f64, Seed)> = all_neighbours(i, j, n)
-                        .into_iter()
-                        .filter_map(|nk| {
-                            let na = answers[nk].as_ref()?;
-                            if na.region != a.region {
-                                return None;
-                            }
-                            let s = solution_of(na, c.mode)?;
-                            (s.times.t_final < own * (1.0 - DESCENT_GAP)).then(|| {
-                                (
-                                    s.times.t_final,
-                                    Seed::from_solution([xs[nk % n], xs[nk / n]], &s),
-                                )
-                            })
-                        })
-                        .collect();
-                    if seeds.is_empty() {
-                        continue;
-                    }
-                    seeds.sort_by(|p, q| p.0.total_cmp(&q.0));
-                    let seeds: Vec<Seed> = seeds.into_iter().take(3).map(|(_, s)| s).collect();
-                    if let Ok(s) = solve::solve_from_seeds(&arm, &e, c.mode, &seeds, &quick) {
-                        if s.times.t_final < own - 1e-9 {
-                            c.outcome = Ok(s);
-                            any = true;
-                        }
-                    }
-                }
-                any.then(|| {
-                    changed.recompute_best();
-                    (k, changed)
-                })
+                seeds.sort_by(|p, q| p.0.total_cmp(&q.0));
+                let seeds: Vec<Seed> = seeds.into_iter().take(3).map(|(_, s)| s).collect();
+                solve::solve_from_seeds(&arm, &e, c.mode, &seeds, &quick)
+                    .ok()
+                    .filter(|s| s.times.t_final < own - 1e-9)
             })
-            .collect();
-        if updates.is_empty() {
-            return;
-        }
-        dirty.iter_mut().for_each(|d| *d = false);
-        for (k, a) in updates {
-            answers[k] = Some(a);
-            for nk in all_neighbours(k % n, k / n, n) {
-                dirty[nk] = true;
-            }
-        }
-    }
+        },
+        |answers, k, a| answers[k] = Some(a),
+    );
 }
 
 /// Relative gap in T above which a neighbour's solution is tried as a seed in the
@@ -744,40 +761,28 @@ fn last_resort(
     opts: &SweepOptions,
     n: usize,
     xs: &[f64],
-    answers: &mut [Option<Answer>],
+    answers: &mut Vec<Option<Answer>>,
 ) {
     let arm = map.boundary.arm;
     let start = map.boundary.start;
-    let updates: Vec<(usize, Answer)> = (0..n * n)
-        .into_par_iter()
-        .filter_map(|k| {
-            let a = answers[k].as_ref()?;
-            let kind = a.region.kind()?;
+    passes(
+        n,
+        1,
+        answers,
+        |answers: &Vec<Option<Answer>>, k| {
             let e = Endpoints {
                 start,
                 target: [xs[k % n], xs[k / n]],
             };
-            let mut changed = a.clone();
-            let mut any = false;
-            for c in changed
-                .candidates
-                .iter_mut()
-                .filter(|c| c.outcome.is_err() && c.mode.kind == kind)
-            {
-                if let Ok(s) = solve::continuation_in_l(&arm, &e, c.mode, &opts.solver) {
-                    c.outcome = Ok(s);
-                    any = true;
-                }
-            }
-            any.then(|| {
-                changed.recompute_best();
-                (k, changed)
+            revised(answers[k].as_ref()?, |c| {
+                c.outcome
+                    .is_err()
+                    .then(|| solve::continuation_in_l(&arm, &e, c.mode, &opts.solver).ok())
+                    .flatten()
             })
-        })
-        .collect();
-    for (k, a) in updates {
-        answers[k] = Some(a);
-    }
+        },
+        |answers, k, a| answers[k] = Some(a),
+    );
 }
 
 /// The eight grid neighbours of `(i, j)`, edge neighbours first.

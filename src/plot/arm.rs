@@ -88,15 +88,8 @@ pub fn draw_arm<DB: DrawingBackend>(
 ) -> Result<(), String> {
     root.fill(&WHITE).map_err(err)?;
     let (w, h) = root.dim_in_pixel();
-    let (title, rest) = root.split_vertically(50);
+    let rest = super::titled(root, &fig.title, 50, 20.0)?;
     let (plot, legend) = rest.split_vertically(h - 50 - 80);
-    title
-        .draw(&Text::new(
-            fig.title.clone(),
-            (w as i32 / 2, 28),
-            font(20.0).pos(Pos::new(HPos::Center, VPos::Center)),
-        ))
-        .map_err(err)?;
     let g = fig.geometry;
     let reach = (g.link1 + g.link2.max(g.com)) * 1.08;
     let mut chart = ChartBuilder::on(&plot)

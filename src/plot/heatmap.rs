@@ -72,16 +72,9 @@ pub fn draw_heatmap<DB: DrawingBackend>(
 ) -> Result<(), String> {
     root.fill(&WHITE).map_err(err)?;
     let (w, h) = root.dim_in_pixel();
-    let (title, rest) = root.split_vertically(50);
+    let rest = super::titled(root, &fig.title, 50, 20.0)?;
     let (body, legend) = rest.split_vertically(h - 50 - 50);
     let (plot, bar) = body.split_horizontally(w - 150);
-    title
-        .draw(&Text::new(
-            fig.title.clone(),
-            (w as i32 / 2, 28),
-            font(20.0).pos(Pos::new(HPos::Center, VPos::Center)),
-        ))
-        .map_err(err)?;
     let e = fig.extent;
     let n = fig.n;
     let (lo, hi) = fig

@@ -164,6 +164,28 @@ pub(crate) fn err<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
 }
 
+/// Splits off a title band of `height` pixels at the top of `root` and writes `title`
+/// centred in it; returns the rest.
+pub(crate) fn titled<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    height: u32,
+    size: f64,
+) -> Result<DrawingArea<DB, Shift>, String> {
+    let (w, _) = root.dim_in_pixel();
+    let (band, rest) = root.split_vertically(height);
+    band.draw(&Text::new(
+        title.to_string(),
+        (w as i32 / 2, height as i32 / 2 + 3),
+        font(size).pos(plotters::style::text_anchor::Pos::new(
+            plotters::style::text_anchor::HPos::Center,
+            plotters::style::text_anchor::VPos::Center,
+        )),
+    ))
+    .map_err(err)?;
+    Ok(rest)
+}
+
 /// A text style of the embedded font.
 pub(crate) fn font(size: f64) -> TextStyle<'static> {
     (FAMILY, size).into_font().color(&BLACK)

@@ -74,17 +74,10 @@ pub fn draw_fig3<DB: DrawingBackend>(
 ) -> Result<(), String> {
     root.fill(&WHITE).map_err(err)?;
     let (w, h) = root.dim_in_pixel();
-    let (title, rest) = root.split_vertically(50);
+    let rest = super::titled(root, &fig.title, 50, 21.0)?;
     let (band, rest) = rest.split_vertically(44);
     let (upper, rest) = rest.split_vertically((h - 94) * 55 / 100);
     let (lower, legend) = rest.split_vertically(rest.dim_in_pixel().1 - 105);
-    title
-        .draw(&Text::new(
-            fig.title.clone(),
-            (w as i32 / 2, 28),
-            font(21.0).pos(Pos::new(HPos::Center, VPos::Center)),
-        ))
-        .map_err(err)?;
     let u = fig.units;
     let t_end = fig.control.t_final() * u.time;
     let vel_unit = if u.si { "rad/s" } else { "rad per time unit" };
