@@ -391,8 +391,9 @@ pub struct GridPoint {
     pub region: Option<Region>,
     /// Every mode tried and the best.
     pub answer: Option<Answer>,
-    /// The maximum-principle analysis of the best solution (`sweep --optimal`).
-    pub optimal: Option<crate::optimal::Analysis>,
+    /// The maximum-principle analysis of the best solution (`sweep --optimal`); boxed, so
+    /// that a grid without it stays small.
+    pub optimal: Option<Box<crate::optimal::Analysis>>,
 }
 
 impl GridPoint {
@@ -459,7 +460,7 @@ pub fn analyse_sweep(
             };
             p.optimal = crate::optimal::analyse(&arm, &e, &best, opts)
                 .ok()
-                .map(|a| a.compact());
+                .map(|a| Box::new(a.compact()));
         }
         tick();
     });
