@@ -386,8 +386,8 @@ fn describe_analysis(a: &crate::optimal::Analysis, t3: f64, scale: Option<Scale>
     );
     match &a.optimum {
         Ok(o) => {
-            let u = &o.control;
-            let sign = |d: usize| if u.first_sign()[d] > 0 { '+' } else { '−' };
+            let first = o.first_sign();
+            let sign = |d: usize| if first[d] > 0 { '+' } else { '−' };
             let fmt = |xs: &[f64]| {
                 xs.iter()
                     .map(|t| format!("{t:.6}"))
@@ -403,18 +403,33 @@ fn describe_analysis(a: &crate::optimal::Analysis, t3: f64, scale: Option<Scale>
                     .unwrap_or_default(),
                 100.0 * (t3 / o.t_final - 1.0)
             );
-            let _ = writeln!(
-                s,
-                "  M1: first {}M1⁰, switches at [{}]",
-                sign(0),
-                fmt(u.switches(0))
-            );
-            let _ = writeln!(
-                s,
-                "  M2: first {}M2⁰, switches at [{}]",
-                sign(1),
-                fmt(u.switches(1))
-            );
+            for d in 0..2 {
+                let arc = o
+                    .singular
+                    .as_ref()
+                    .map(|sg| &sg.control.arc)
+                    .filter(|a| a.drive == d + 1)
+                    .map(|a| {
+                        format!(
+                            "; singular arc on [{:.6}, {:.6}], torque {:.4} … {:.4}, then {}M{}⁰",
+                            a.t_entry,
+                            a.t_exit,
+                            a.torque_range[0],
+                            a.torque_range[1],
+                            if a.sign_after > 0 { '+' } else { '−' },
+                            d + 1
+                        )
+                    })
+                    .unwrap_or_default();
+                let _ = writeln!(
+                    s,
+                    "  M{}: first {}M{}⁰, switches at [{}]{arc}",
+                    d + 1,
+                    sign(d),
+                    d + 1,
+                    fmt(o.switches(d))
+                );
+            }
             let _ = writeln!(
                 s,
                 "  max |(3.2)| = {:.1e}, certificate {}, {} needle(s) inserted",
@@ -838,6 +853,15 @@ fn optimal_summary(sweep: &Sweep) -> String {
                 .is_some_and(|o| o.certificate.status.name() != "not_extremal")
         })
         .collect();
+    let with_arc = found
+        .iter()
+        .filter(|p| {
+            p.optimal
+                .as_ref()
+                .and_then(|a| a.optimum.as_ref().ok())
+                .is_some_and(|o| o.singular.is_some())
+        })
+        .count();
     let mut worst: Option<(f64, [f64; 2])> = None;
     for p in &solved {
         let t = p
@@ -874,7 +898,7 @@ fn optimal_summary(sweep: &Sweep) -> String {
         )
     };
     format!(
-        "maximum principle on {} solved targets: three-switch control extremal {e} ({:.1} %), not extremal {ne} ({:.1} %), singular {sg} ({:.1} %); certified optimum found {} ({:.1} %){short_note}; largest gap {}",
+        "maximum principle on {} solved targets: three-switch control extremal {e} ({:.1} %), not extremal {ne} ({:.1} %), singular {sg} ({:.1} %); certified optimum found {} ({:.1} %; {with_arc} of them with a singular arc){short_note}; largest gap {}",
         solved.len(),
         100.0 * e as f64 / n,
         100.0 * ne as f64 / n,

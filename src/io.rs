@@ -210,25 +210,51 @@ pub fn certificate_json(c: &crate::optimal::Certificate) -> Value {
 
 /// The `optimal` object: the time-optimal control found.
 pub fn optimum_json(o: &crate::optimal::Optimum, scale: Option<Scale>) -> Value {
-    let u = &o.control;
-    let sign = |d: usize| i64::from(u.first_sign()[d]);
+    let first = o.first_sign();
+    let sign = |d: usize| i64::from(first[d]);
+    let arcs: Vec<Value> = o
+        .singular
+        .iter()
+        .map(|s| {
+            let a = &s.control.arc;
+            json!({
+                "drive": a.drive,
+                "from": a.t_entry,
+                "to": a.t_exit,
+                "sign_before": a.sign_before,
+                "sign_after": a.sign_after,
+                "torque_min": a.torque_range[0],
+                "torque_max": a.torque_range[1],
+                "kelley_min": a.kelley_min,
+            })
+        })
+        .collect();
     let mut v = json!({
         "T": o.t_final,
-        "M1_switches": u.switches(0),
-        "M2_switches": u.switches(1),
+        "M1_switches": o.switches(0),
+        "M2_switches": o.switches(1),
         "M1_first_sign": sign(0),
         "M2_first_sign": sign(1),
         "residual": o.residual,
         "pmp_status": o.certificate.status.name(),
         "max_violation": o.certificate.max_violation,
+        "singular_arcs": arcs,
         "needles": o.needles,
         "note": o.note,
     });
     if let Some(sc) = scale {
         let f = |xs: &[f64]| xs.iter().map(|t| t * sc.time).collect::<Vec<f64>>();
+        let sec_arcs: Vec<Value> = o
+            .singular
+            .iter()
+            .map(|s| {
+                let a = &s.control.arc;
+                json!({"drive": a.drive, "from": a.t_entry * sc.time, "to": a.t_exit * sc.time})
+            })
+            .collect();
         v.as_object_mut().expect("object").insert(
             "seconds".into(),
-            json!({"T": o.t_final * sc.time, "M1_switches": f(u.switches(0)), "M2_switches": f(u.switches(1))}),
+            json!({"T": o.t_final * sc.time, "M1_switches": f(o.switches(0)), "M2_switches": f(o.switches(1)), "singular_arcs": sec_arcs}),
         );
     }
     v
@@ -406,11 +432,11 @@ pub fn write_grid_csv<W: Write>(sweep: &Sweep, out: W) -> std::io::Result<()> {
             );
             row.push(opt(o.map(|o| o.t_final)));
             row.push(
-                o.map(|o| o.control.switch_counts()[0].to_string())
+                o.map(|o| o.switch_counts()[0].to_string())
                     .unwrap_or_default(),
             );
             row.push(
-                o.map(|o| o.control.switch_counts()[1].to_string())
+                o.map(|o| o.switch_counts()[1].to_string())
                     .unwrap_or_default(),
             );
             row.push(opt(a.zip(t).and_then(|(a, t)| a.gap(t.t_final))));

@@ -206,3 +206,146 @@ fn normalisation_drops_switches_at_the_ends_and_cancelling_pairs() {
     assert_eq!(n.switches(1), &[0.3]);
     let _ = Mode::new(OneSwitch::M1, 0, 0);
 }
+
+/// `x(T)` under the torques of `samples` (bang values off the singular arc, a cubic
+/// Catmull–Rom interpolant of the reported singular torque on it), integrated by the
+/// `differential-equations` crate: independent of the shooting's own feedback law.
+fn resimulate_singular(arm: &Arm, o: &optimal::Optimum) -> [f64; 4] {
+    use differential_equations::prelude::*;
+    struct Model<'a> {
+        arm: Arm,
+        torque: &'a dyn Fn(f64) -> [f64; 2],
+    }
+    impl ODE<f64, [f64; 4]> for Model<'_> {
+        fn diff(&self, t: f64, y: &[f64; 4], dydt: &mut [f64; 4]) {
+            *dydt = self.arm.rhs(y, (self.torque)(t));
+        }
+    }
+    let s = o.singular.as_ref().unwrap();
+    let arc = &s.control.arc;
+    let d = arc.drive - 1;
+    let on_arc: Vec<(f64, f64)> = o
+        .certificate
+        .samples
+        .iter()
+        .filter(|c| c.t >= arc.t_entry && c.t <= arc.t_exit && c.m[d].abs() < s.control.limits[d])
+        .map(|c| (c.t, c.m[d]))
+        .collect();
+    assert!(on_arc.len() > 50, "{} samples on the arc", on_arc.len());
+    let bang = |t: f64| -> [f64; 2] {
+        std::array::from_fn(|k| {
+            let lim = s.control.limits[k];
+            let sw = &s.control.switches[k];
+            if k == d && t >= arc.t_exit {
+                let n = sw.iter().filter(|&&v| v > arc.t_exit && v <= t).count();
+                return f64::from(arc.sign_after) * lim * if n % 2 == 0 { 1.0 } else { -1.0 };
+            }
+            let n = sw.iter().filter(|&&v| v <= t).count();
+            f64::from(s.control.first_sign[k]) * lim * if n % 2 == 0 { 1.0 } else { -1.0 }
+        })
+    };
+    let singular = |t: f64| -> f64 {
+        let i = on_arc
+            .partition_point(|p| p.0 <= t)
+            .clamp(1, on_arc.len() - 1)
+            - 1;
+        let p = |k: isize| on_arc[(i as isize + k).clamp(0, on_arc.len() as isize - 1) as usize];
+        let (p0, p1, p2, p3) = (p(-1), p(0), p(1), p(2));
+        let h = p2.0 - p1.0;
+        let u = (t - p1.0) / h;
+        // Non-uniform Catmull–Rom tangents.
+        let m1 = (p2.1 - p0.1) / (p2.0 - p0.0).max(1e-300) * h;
+        let m2 = (p3.1 - p1.1) / (p3.0 - p1.0).max(1e-300) * h;
+        let (u2, u3) = (u * u, u * u * u);
+        (2.0 * u3 - 3.0 * u2 + 1.0) * p1.1
+            + (u3 - 2.0 * u2 + u) * m1
+            + (-2.0 * u3 + 3.0 * u2) * p2.1
+            + (u3 - u2) * m2
+    };
+    let torque = |t: f64| {
+        let mut m = bang(t);
+        if t >= arc.t_entry && t < arc.t_exit {
+            m[d] = singular(t);
+        }
+        m
+    };
+    let mut cuts: Vec<f64> = vec![0.0, arc.t_entry, arc.t_exit, s.control.t_final];
+    cuts.extend(s.control.switches[0].iter().chain(&s.control.switches[1]));
+    cuts.sort_by(f64::total_cmp);
+    let mut x = [0.0, 0.0, 0.0, 0.0];
+    for w in cuts.windows(2) {
+        let mid = 0.5 * (w[0] + w[1]);
+        let m_arc = torque(mid);
+        let on = mid > arc.t_entry && mid < arc.t_exit;
+        let f = move |t: f64| if on { torque(t) } else { m_arc };
+        let model = Model {
+            arm: *arm,
+            torque: &f,
+        };
+        let method = ExplicitRungeKutta::dop853().rtol(1e-13).atol(1e-13);
+        let sol = IVP::ode(&model, w[0], w[1], x)
+            .method(method)
+            .solve()
+            .expect("reference integration");
+        x = *sol.last().unwrap().1;
+    }
+    x
+}
+
+#[test]
+fn at_l_0_5_target_1_m3_the_optimum_has_a_singular_arc_of_m1() {
+    let arm = Arm::paper().with_l(0.5).unwrap();
+    let e = Endpoints::from_origin([1.0, -3.0]);
+    let (u, t3) = best_relay(&arm, &e);
+    // Dense samples of the singular torque for the re-simulation below.
+    let mut dense = optimal::OptimumOptions::default();
+    dense.certify.samples_per_unit = 4000.0;
+    let o = optimal::optimize(&arm, &e, &u, &dense).unwrap();
+    let s = o.singular.as_ref().expect("a singular arc");
+    let arc = &s.control.arc;
+    assert_eq!(arc.drive, 1);
+    assert_eq!(
+        o.certificate.status,
+        PmpStatus::Extremal,
+        "{:?}",
+        o.certificate.reason
+    );
+    assert!(o.residual <= 1e-9 && o.certificate.hamiltonian_drift < 1e-8);
+    // Order-1 singular arc: generalised Legendre–Clebsch condition, torque inside its bounds.
+    assert!(arc.kelley_min > 0.0);
+    assert!(arc.torque_range[0] > -2.0 && arc.torque_range[1] < 2.0);
+    // Every relay control is admissible: the chattering one approaches T from above.
+    assert!(o.t_final < o.control.t_final() && o.control.t_final() - o.t_final < 1e-4);
+    assert!(o.t_final < t3);
+    // Direct transcription (scripts/compare, CasADi + IPOPT, N = 200): T = 1.717133, M1
+    // off its bounds on [1.168, 1.477], sign changes [3, 1]. The mesh places the arc to
+    // within two intervals (0.017); T_DT is an upper bound up to its O(h²) error.
+    assert!((arc.t_entry - 1.168).abs() < 0.017 && (arc.t_exit - 1.477).abs() < 0.017);
+    assert!((o.t_final - 1.717133).abs() < 1e-4);
+    assert_eq!(o.switch_counts(), [3, 1]);
+    // The reported torque history, re-simulated by another integrator, meets the target
+    // (to the interpolation error of the samples, O(h³) = 1e-10 at h = 2.5e-4).
+    let x = resimulate_singular(&arm, &o);
+    let r = [x[0] - 1.0, x[1], x[2] + 3.0, x[3]];
+    eprintln!("re-simulated end-state error {r:?}");
+    assert!(r.iter().all(|v| v.abs() < 1e-9), "{r:?}");
+    // Central symmetry: the mirrored target has the same optimum.
+    let (v, _) = best_relay(&arm, &e.mirrored());
+    let m = optimal::optimize(&arm, &e.mirrored(), &v, &Default::default()).unwrap();
+    let ms = m.singular.as_ref().expect("a singular arc, mirrored");
+    assert!((m.t_final - o.t_final).abs() < 1e-9);
+    assert!((ms.control.arc.t_entry - arc.t_entry).abs() < 1e-7);
+    // A tighter tolerance changes T by less than 1e-9.
+    let tight = optimal::OptimumOptions {
+        tol: Tolerance::uniform(1e-13),
+        ..Default::default()
+    };
+    let t = optimal::optimize(&arm, &e, &u, &tight).unwrap();
+    assert!(t.singular.is_some());
+    assert!(
+        (t.t_final - o.t_final).abs() < 1e-9,
+        "{} vs {}",
+        t.t_final,
+        o.t_final
+    );
+}

@@ -10,7 +10,9 @@ interval, rest-to-rest boundary conditions, objective T.
 IPOPT is started twice: from the section-2 closed form (the paper's own guess, shared
 with nothing of regionmap's search), and from regionmap's optimum (a polish, which shows
 whether a better optimum lies next to it). The better of the two is compared with
-regionmap's T_opt; switchings are counted as sign changes of the saturated controls.
+regionmap's T_opt; switchings are counted as sign changes of the saturated controls
+(a passage through a singular arc from one sign to the other counts as one, on both
+sides), and singular arcs (stretches off the bounds) are compared by drive and ends.
 """
 import argparse
 import json
@@ -55,14 +57,24 @@ def section2_guess(target, n):
 
 
 def relay_guess(opt, n):
-    """regionmap's optimal relay sampled on the grid."""
+    """regionmap's optimum sampled on the grid (singular arcs at their mean torque)."""
     t = opt["T"]
+    lims = (M1MAX, 1.0)
+
+    def torque(d, tk):
+        sw = opt[f"M{d + 1}_switches"]
+        for a in opt.get("singular_arcs", []):
+            if a["drive"] == d + 1:
+                if a["from"] <= tk < a["to"]:
+                    return 0.5 * (a["torque_min"] + a["torque_max"])
+                if tk >= a["to"]:
+                    return a["sign_after"] * lims[d] * (-1) ** sum(1 for s in sw if a["to"] < s <= tk)
+        return opt[f"M{d + 1}_first_sign"] * lims[d] * (-1) ** sum(1 for s in sw if s <= tk)
+
     u = []
     for k in range(n):
         tk = (k + 0.5) / n * t
-        m1 = opt["M1_first_sign"] * M1MAX * (-1) ** sum(1 for s in opt["M1_switches"] if s <= tk)
-        m2 = opt["M2_first_sign"] * (-1) ** sum(1 for s in opt["M2_switches"] if s <= tk)
-        u.append([m1, m2])
+        u.append([torque(0, tk), torque(1, tk)])
     return t, u
 
 
@@ -148,6 +160,10 @@ def main():
             r = regionmap(a.binary, l, tg)
             opt = r["optimal"]
             sw = [len(opt["M1_switches"]), len(opt["M2_switches"])]
+            arcs = opt.get("singular_arcs", [])
+            for arc in arcs:  # a passage through a singular arc from one sign to the other
+                if arc["sign_before"] != arc["sign_after"]:
+                    sw[arc["drive"] - 1] += 1
             t0 = time.perf_counter()
             cold = transcribe(l, tg, a.intervals, section2_guess(tg, a.intervals))
             warm = transcribe(l, tg, a.intervals, relay_guess(opt, a.intervals))
@@ -159,13 +175,21 @@ def main():
                 all_agree = False
                 continue
             diff = opt["T"] - dt["T"]
-            agree = dt["switches"] == sw and not dt["singular"]
+            # Singular arcs agree when the drives match and the ends lie within two mesh
+            # intervals (the mesh cannot place them closer).
+            mesh = 2.0 * dt["T"] / a.intervals
+            same_arcs = len(arcs) == len(dt["singular"]) and all(
+                d == x["drive"] and abs(f - x["from"]) <= mesh + 1e-3 and abs(t - x["to"]) <= mesh + 1e-3
+                for (d, f, t), x in zip(dt["singular"], arcs))
+            agree = dt["switches"] == sw and same_arcs
             worst = max(worst, diff)
             all_agree &= agree
             fmt = lambda x: f"{x['T']:.6f}" if x else "failed"
             print(f"{l:>4} {str(tg):>12} | {r['T']:>10.6f} {opt['T']:>10.6f} {str(sw):>5} {opt['pmp_status']:>12} | "
                   f"{fmt(cold):>11} {fmt(warm):>12} {str(dt['switches']):>5} | {diff:>12.2e} {str(agree):>5}"
-                  + (f"  DT singular arc (drive, from, to): {dt['singular']}" if dt["singular"] else ""))
+                  + (f"  singular arc (drive, from, to): DT {dt['singular']}, regionmap "
+                     f"{[(x['drive'], round(x['from'], 3), round(x['to'], 3)) for x in arcs]}"
+                     if dt["singular"] or arcs else ""))
     print(f"largest T_opt - T_DT: {worst:.2e} (acceptance: <= 1e-4); switching counts agree everywhere: {all_agree}")
     return 0
 

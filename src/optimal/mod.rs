@@ -4,9 +4,11 @@
 //! number of switchings, and certifies it.
 
 mod certificate;
+mod singular;
 mod sto;
 
 pub use certificate::{Certificate, CertifyOptions, CostateSample, PmpStatus, certify, normalized};
+pub use singular::{SingularArc, SingularControl, SingularSolution, singular_extremal};
 pub use sto::{Optimum, OptimumFailure, OptimumOptions, optimize};
 
 use crate::integrate::IntegrationError;
@@ -37,6 +39,9 @@ impl Analysis {
         self.pmp.samples = Vec::new();
         if let Ok(o) = &mut self.optimum {
             o.certificate.samples = Vec::new();
+            if let Some(s) = &mut o.singular {
+                s.certificate.samples = Vec::new();
+            }
         }
         self
     }

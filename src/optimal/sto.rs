@@ -79,6 +79,38 @@ pub struct Optimum {
     pub note: Option<String>,
     /// Iterations of the switching-time optimisation, all structures together.
     pub iterations: usize,
+    /// When the relay search ended in chattering (switchings bunching up): the singular
+    /// extremal that replaces the chattering part by a singular arc. `t_final`,
+    /// `residual` and `certificate` are then its own; `control` stays the best relay,
+    /// which only approaches it.
+    pub singular: Option<super::singular::SingularSolution>,
+}
+
+impl Optimum {
+    /// Sign changes of each drive (for a singular optimum, of its bang parts, counting a
+    /// passage through the singular arc from one sign to the other as one).
+    pub fn switch_counts(&self) -> [usize; 2] {
+        match &self.singular {
+            Some(s) => s.control.switch_counts(),
+            None => self.control.switch_counts(),
+        }
+    }
+
+    /// First sign of each drive.
+    pub fn first_sign(&self) -> [i8; 2] {
+        match &self.singular {
+            Some(s) => s.control.first_sign,
+            None => self.control.first_sign(),
+        }
+    }
+
+    /// Bang switching instants of drive `d` (0 or 1).
+    pub fn switches(&self, d: usize) -> &[f64] {
+        match &self.singular {
+            Some(s) => &s.control.switches[d],
+            None => self.control.switches(d),
+        }
+    }
 }
 
 /// Arc durations of both drives and the fixed first signs.
@@ -495,6 +527,7 @@ pub fn optimize(
             needles,
             iterations,
             note: None,
+            singular: None,
         })
     };
     let start = normalized(start);
@@ -580,7 +613,41 @@ pub fn optimize(
         point = p;
     }
     best.iterations = iterations;
+    if !settled(&best) {
+        try_singular(arm, e, &mut best, opts);
+    }
     Ok(best)
+}
+
+/// Where the relay search ended short with switchings bunching up, solves for the
+/// singular extremal they approach and reports it instead when it is certified and no
+/// slower.
+fn try_singular(arm: &Arm, e: &Endpoints, best: &mut Optimum, opts: &OptimumOptions) {
+    let Some(s) =
+        super::singular::singular_extremal(arm, e, &best.control, &best.certificate, opts)
+    else {
+        return;
+    };
+    let ok = s.certificate.status == PmpStatus::Extremal
+        && s.residual <= opts.residual_tol
+        && s.control.t_final <= best.t_final + 1e-9;
+    if ok {
+        let a = &s.control.arc;
+        best.note = Some(format!(
+            "singular arc of M{} on [{:.6}, {:.6}] (torque {:.4} … {:.4}); the best relay control, with {} switchings, approaches it with T = {:.9}",
+            a.drive,
+            a.t_entry,
+            a.t_exit,
+            a.torque_range[0],
+            a.torque_range[1],
+            best.control.switch_counts().iter().sum::<usize>(),
+            best.t_final
+        ));
+        best.t_final = s.control.t_final;
+        best.residual = s.residual;
+        best.certificate = s.certificate.clone();
+        best.singular = Some(s);
+    }
 }
 
 /// Largest total number of switchings the search builds (beyond it, it stops).

@@ -1,0 +1,870 @@
+//! Singular arcs: where the time-optimal control of one drive is not bang-bang.
+//!
+//! On a singular arc of drive `d` the switching function vanishes identically,
+//! `σ_d ≡ 0`, so `σ_d' = σ_d'' = 0` too. `σ_d'` does not depend on `M_d` (the Lie bracket
+//! `[b_d, b_d]` vanishes) and `σ_d'' = A + B·M_d` is affine in it, which gives the
+//! singular torque `M_d = −A/B` as a feedback of state and costate (order 1). The
+//! derivatives are exact: forward-mode dual numbers, nested three deep, through the
+//! dynamics (1.1) and the costate equation `λ' = −∂H/∂x`.
+//!
+//! The singular extremal is found by indirect shooting on `(x, λ)` from a relay control
+//! whose switchings bunch up (the chattering approach of a singular arc): unknowns
+//! `λ(0)`, `T`, the bang switching times, the entry and exit times; conditions: the end
+//! state (3.2), `σ = 0` at each switching time, `σ_d = σ_d' = 0` at the entry, and the
+//! normalisation `H(0) = 1`. Newton with a finite-difference Jacobian and backtracking.
+//! The result is checked by re-simulation at the verification tolerance: end conditions,
+//! signs of σ on the bang arcs, `|M_d| ≤ M_d⁰` on the arc, `H` constant, and the
+//! generalised Legendre–Clebsch (Kelley) condition `B ≥ 0`.
+
+// Stage-like index formulas read best with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+use nalgebra::{DMatrix, DVector};
+
+use super::certificate::{Certificate, CostateSample, PmpStatus};
+use super::sto::OptimumOptions;
+use crate::control::Relay;
+use crate::integrate::dop853::{self, Flow, Options, Rhs};
+use crate::integrate::{IntegrationError, Tolerance};
+use crate::model::{Arm, Endpoints};
+
+/// A number type for the generic dynamics: `f64` or a dual number over one.
+trait Scalar:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+{
+    fn cst(v: f64) -> Self;
+    fn sin_cos(self) -> (Self, Self);
+}
+
+impl Scalar for f64 {
+    fn cst(v: f64) -> Self {
+        v
+    }
+    fn sin_cos(self) -> (Self, Self) {
+        f64::sin_cos(self)
+    }
+}
+
+/// `v + d·ε` with `ε² = 0`.
+#[derive(Debug, Clone, Copy)]
+struct Dual<S> {
+    v: S,
+    d: S,
+}
+
+impl<S: Scalar> Dual<S> {
+    fn c(v: S) -> Self {
+        Self { v, d: S::cst(0.0) }
+    }
+}
+
+impl<S: Scalar> Add for Dual<S> {
+    type Output = Self;
+    fn add(self, o: Self) -> Self {
+        Self {
+            v: self.v + o.v,
+            d: self.d + o.d,
+        }
+    }
+}
+impl<S: Scalar> Sub for Dual<S> {
+    type Output = Self;
+    fn sub(self, o: Self) -> Self {
+        Self {
+            v: self.v - o.v,
+            d: self.d - o.d,
+        }
+    }
+}
+impl<S: Scalar> Mul for Dual<S> {
+    type Output = Self;
+    fn mul(self, o: Self) -> Self {
+        Self {
+            v: self.v * o.v,
+            d: self.v * o.d + self.d * o.v,
+        }
+    }
+}
+impl<S: Scalar> Div for Dual<S> {
+    type Output = Self;
+    fn div(self, o: Self) -> Self {
+        let q = self.v / o.v;
+        Self {
+            v: q,
+            d: (self.d - q * o.d) / o.v,
+        }
+    }
+}
+impl<S: Scalar> Neg for Dual<S> {
+    type Output = Self;
+    fn neg(self) -> Self {
+        Self {
+            v: -self.v,
+            d: -self.d,
+        }
+    }
+}
+impl<S: Scalar> Scalar for Dual<S> {
+    fn cst(v: f64) -> Self {
+        Self::c(S::cst(v))
+    }
+    fn sin_cos(self) -> (Self, Self) {
+        let (s, c) = self.v.sin_cos();
+        (
+            Self {
+                v: s,
+                d: c * self.d,
+            },
+            Self {
+                v: c,
+                d: -(s * self.d),
+            },
+        )
+    }
+}
+
+/// `f(x, M)` of (1.1), generic (the same formulas as [`Arm::rhs`]).
+fn dynamics<S: Scalar>(arm: &Arm, x: &[S; 4], m: &[S; 2]) -> [S; 4] {
+    let (s, c) = (x[0] - x[2]).sin_cos();
+    let (l, j1, i2) = (S::cst(arm.l()), S::cst(arm.j1()), S::cst(arm.i2()));
+    let (lc, ls) = (l * c, l * s);
+    let b1 = m[0] - m[1] - ls * x[3] * x[3];
+    let b2 = m[1] + ls * x[1] * x[1];
+    let det = j1 * i2 - lc * lc;
+    [
+        x[1],
+        (i2 * b1 - lc * b2) / det,
+        x[3],
+        (j1 * b2 - lc * b1) / det,
+    ]
+}
+
+/// `H = λᵀ f(x, M)`.
+fn hamiltonian<S: Scalar>(arm: &Arm, x: &[S; 4], lam: &[S; 4], m: &[S; 2]) -> S {
+    let f = dynamics(arm, x, m);
+    (1..4).fold(lam[0] * f[0], |acc, i| acc + lam[i] * f[i])
+}
+
+/// `λ' = −∂H/∂x`.
+fn costate_rhs<S: Scalar>(arm: &Arm, x: &[S; 4], lam: &[S; 4], m: &[S; 2]) -> [S; 4] {
+    let lam_d = lam.map(Dual::c);
+    let m_d = m.map(Dual::c);
+    std::array::from_fn(|j| {
+        let mut x_d = x.map(Dual::c);
+        x_d[j].d = S::cst(1.0);
+        -hamiltonian(arm, &x_d, &lam_d, &m_d).d
+    })
+}
+
+/// `z' = (f, −∂H/∂x)` on `z = (x, λ)`.
+fn flow<S: Scalar>(arm: &Arm, z: &[S; 8], m: &[S; 2]) -> [S; 8] {
+    let x = [z[0], z[1], z[2], z[3]];
+    let lam = [z[4], z[5], z[6], z[7]];
+    let f = dynamics(arm, &x, m);
+    let g = costate_rhs(arm, &x, &lam, m);
+    [f[0], f[1], f[2], f[3], g[0], g[1], g[2], g[3]]
+}
+
+/// `σ_d = ∂H/∂M_d`.
+fn sigma<S: Scalar>(arm: &Arm, z: &[S; 8], d: usize) -> S {
+    let x = [z[0], z[1], z[2], z[3]].map(Dual::c);
+    let lam = [z[4], z[5], z[6], z[7]].map(Dual::c);
+    let mut m = [Dual::cst(0.0); 2];
+    m[d].d = S::cst(1.0);
+    hamiltonian(arm, &x, &lam, &m).d
+}
+
+/// `σ_d'` along `z' = flow(z, M)` (independent of `M_d`).
+fn sigma_dot<S: Scalar>(arm: &Arm, z: &[S; 8], m: &[S; 2], d: usize) -> S {
+    let f = flow(arm, z, m);
+    let zd: [Dual<S>; 8] = std::array::from_fn(|i| Dual { v: z[i], d: f[i] });
+    sigma(arm, &zd, d).d
+}
+
+/// `σ_d''` along `z' = flow(z, M)`.
+fn sigma_ddot(arm: &Arm, z: &[f64; 8], m: &[f64; 2], d: usize) -> f64 {
+    let f = flow(arm, z, m);
+    let zd: [Dual<f64>; 8] = std::array::from_fn(|i| Dual { v: z[i], d: f[i] });
+    sigma_dot(arm, &zd, &m.map(Dual::c), d).d
+}
+
+/// The singular torque of drive `d` at `z` (the other drive's torque in `m`) and the
+/// Kelley coefficient `B = ∂σ_d''/∂M_d`: `M_d = −A/B` from `σ_d'' = A + B M_d = 0`.
+fn singular_torque(arm: &Arm, z: &[f64; 8], m: [f64; 2], d: usize) -> (f64, f64) {
+    let mut m0 = m;
+    m0[d] = 0.0;
+    let a = sigma_ddot(arm, z, &m0, d);
+    m0[d] = 1.0;
+    let b = sigma_ddot(arm, z, &m0, d) - a;
+    (-a / b, b)
+}
+
+/// A singular arc of the time-optimal control.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SingularArc {
+    /// The drive, 1 or 2.
+    pub drive: usize,
+    /// Entry time.
+    pub t_entry: f64,
+    /// Exit time.
+    pub t_exit: f64,
+    /// Sign of the drive's bang arc before the entry.
+    pub sign_before: i8,
+    /// Sign of the drive's bang arc after the exit.
+    pub sign_after: i8,
+    /// Smallest and largest singular torque on the arc (within `±M_d⁰`).
+    pub torque_range: [f64; 2],
+    /// Smallest Kelley coefficient `∂σ_d''/∂M_d` on the arc, normalised like σ (`≥ 0`
+    /// is the generalised Legendre–Clebsch condition).
+    pub kelley_min: f64,
+}
+
+/// A control with one singular arc: bang-bang elsewhere.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SingularControl {
+    /// Torque limits `(M1⁰, M2⁰)`.
+    pub limits: [f64; 2],
+    /// Sign of each drive's first arc.
+    pub first_sign: [i8; 2],
+    /// Bang switching instants of each drive (for the singular drive: those before the
+    /// entry and after the exit).
+    pub switches: [Vec<f64>; 2],
+    /// The singular arc.
+    pub arc: SingularArc,
+    /// Final time T.
+    pub t_final: f64,
+    /// `λ(0)`, normalised to `H = 1`.
+    pub lambda0: [f64; 4],
+}
+
+impl SingularControl {
+    /// Sign changes of each drive's bang parts, counting a passage through the singular
+    /// arc from one sign to the other as one (the count a direct transcription sees).
+    pub fn switch_counts(&self) -> [usize; 2] {
+        let mut c = [self.switches[0].len(), self.switches[1].len()];
+        if self.arc.sign_before != self.arc.sign_after {
+            c[self.arc.drive - 1] += 1;
+        }
+        c
+    }
+}
+
+/// The singular extremal found, with its check.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SingularSolution {
+    /// The control.
+    pub control: SingularControl,
+    /// `max |(3.2)|` by re-simulation at the verification tolerance.
+    pub residual: f64,
+    /// The check, in the form of a relay certificate: `null_residual` holds the largest
+    /// switching-condition residual of the shooting, `conditioning` the condition number
+    /// of its Jacobian.
+    pub certificate: Certificate,
+    /// Newton iterations.
+    pub iterations: usize,
+}
+
+/// The unknowns' layout and the arc structure.
+#[derive(Debug, Clone)]
+struct Shape {
+    d: usize,
+    first: [i8; 2],
+    exit_sign: i8,
+    limits: [f64; 2],
+    n_before: usize,
+    n_after: usize,
+    n_other: usize,
+}
+
+/// Unknowns: `λ(0)` (0..4), `T` (4), entry (5), exit (6), the singular drive's
+/// switches before the entry then after the exit, then the other drive's.
+impl Shape {
+    fn n(&self) -> usize {
+        7 + self.n_before + self.n_after + self.n_other
+    }
+    fn own(&self, p: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let a = 7 + self.n_before;
+        (p[7..a].to_vec(), p[a..a + self.n_after].to_vec())
+    }
+    fn other(&self, p: &[f64]) -> Vec<f64> {
+        p[7 + self.n_before + self.n_after..].to_vec()
+    }
+    fn ordered(&self, p: &[f64]) -> bool {
+        let (t, te, tx) = (p[4], p[5], p[6]);
+        let (before, after) = self.own(p);
+        let inc = |v: &[f64]| v.windows(2).all(|w| w[0] < w[1]);
+        let other = self.other(p);
+        t > 0.0
+            && 0.0 < te
+            && te < tx
+            && tx < t
+            && inc(&before)
+            && inc(&after)
+            && inc(&other)
+            && before.iter().all(|&s| 0.0 < s && s < te)
+            && after.iter().all(|&s| tx < s && s < t)
+            && other.iter().all(|&s| 0.0 < s && s < t)
+    }
+    /// Torques on the arc around `t` (`None` for the singular drive on its arc).
+    fn torque(&self, p: &[f64], t: f64) -> [Option<f64>; 2] {
+        let (te, tx) = (p[5], p[6]);
+        let (before, after) = self.own(p);
+        let flips = |v: &[f64]| v.iter().filter(|&&s| s <= t).count();
+        let level = |sign: i8, k: usize, lim: f64| {
+            let s = if k % 2 == 0 { 1.0 } else { -1.0 };
+            s * f64::from(sign) * lim
+        };
+        let o = 1 - self.d;
+        let mut m = [None; 2];
+        m[o] = Some(level(self.first[o], flips(&self.other(p)), self.limits[o]));
+        m[self.d] = if t < te {
+            Some(level(
+                self.first[self.d],
+                flips(&before),
+                self.limits[self.d],
+            ))
+        } else if t < tx {
+            None
+        } else {
+            Some(level(self.exit_sign, flips(&after), self.limits[self.d]))
+        };
+        m
+    }
+}
+
+struct ZFlow<'a> {
+    arm: &'a Arm,
+    m: [Option<f64>; 2],
+    d: usize,
+}
+
+impl ZFlow<'_> {
+    fn torques(&self, z: &[f64; 8]) -> ([f64; 2], f64) {
+        let o = 1 - self.d;
+        let mut m = [0.0; 2];
+        m[o] = self.m[o].unwrap_or(0.0);
+        match self.m[self.d] {
+            Some(v) => {
+                m[self.d] = v;
+                (m, f64::NAN)
+            }
+            None => {
+                let (u, b) = singular_torque(self.arm, z, m, self.d);
+                m[self.d] = u;
+                (m, b)
+            }
+        }
+    }
+}
+
+impl Rhs<8> for ZFlow<'_> {
+    fn eval(&self, _t: f64, y: &[f64; 8], dy: &mut [f64; 8]) {
+        let (m, _) = self.torques(y);
+        *dy = flow(self.arm, y, &m);
+    }
+}
+
+/// What one shooting pass records.
+struct Pass {
+    residual: Vec<f64>,
+    samples: Vec<(f64, [f64; 8], [Option<f64>; 2])>,
+}
+
+/// Integrates from `(x0, λ(0))` over the arcs of `p`; records the conditions and, when
+/// `dt > 0`, samples at that spacing (and at every arc end).
+fn shoot(
+    arm: &Arm,
+    e: &Endpoints,
+    shape: &Shape,
+    p: &[f64],
+    tol: Tolerance,
+    dt: f64,
+) -> Result<Pass, IntegrationError> {
+    let t_final = p[4];
+    let (te, tx) = (p[5], p[6]);
+    // Events: (time, which condition: index of switch, or entry/exit/end markers).
+    #[derive(Clone, Copy)]
+    enum Ev {
+        Switch(usize, usize), // (drive, index into the conditions)
+        Entry,
+        Exit,
+        End,
+    }
+    let (before, after) = shape.own(p);
+    let mut events: Vec<(f64, Ev)> = Vec::new();
+    let mut k = 0;
+    for &s in before.iter().chain(&after) {
+        events.push((s, Ev::Switch(shape.d, k)));
+        k += 1;
+    }
+    for s in shape.other(p) {
+        events.push((s, Ev::Switch(1 - shape.d, k)));
+        k += 1;
+    }
+    events.push((te, Ev::Entry));
+    events.push((tx, Ev::Exit));
+    events.push((t_final, Ev::End));
+    events.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let x0 = e.x0();
+    let mut z = [x0[0], x0[1], x0[2], x0[3], p[0], p[1], p[2], p[3]];
+    let xf = e.x_target();
+    let mut r = vec![0.0; shape.n()];
+    let m0 = shape.torque(p, 0.0);
+    let m_first = [m0[0].unwrap_or(0.0), m0[1].unwrap_or(0.0)];
+    r[4] = hamiltonian(
+        arm,
+        &[z[0], z[1], z[2], z[3]],
+        &[z[4], z[5], z[6], z[7]],
+        &m_first,
+    ) - 1.0;
+    let mut samples = Vec::new();
+    let mut t = 0.0;
+    let mut h = 0.0;
+    for &(te_k, ev) in &events {
+        if te_k > t {
+            let m = shape.torque(p, 0.5 * (t + te_k));
+            let rhs = ZFlow { arm, m, d: shape.d };
+            let opts = Options {
+                tol,
+                n_err: 0,
+                h0: h,
+                ..Options::default()
+            };
+            let mut next_sample = if dt > 0.0 { t } else { f64::INFINITY };
+            let end = dop853::integrate(&rhs, t, z, te_k, opts, dt > 0.0, |_, _, _, _, step| {
+                if let Some(st) = step {
+                    while next_sample < st.t1() && next_sample < te_k {
+                        samples.push((next_sample, st.at(next_sample), m));
+                        next_sample += dt;
+                    }
+                }
+                Flow::Continue
+            })?;
+            h = end.h_next;
+            z = end.y;
+            if dt > 0.0 {
+                samples.push((te_k, z, m));
+            }
+            t = te_k;
+        }
+        match ev {
+            Ev::Switch(drive, k) => r[7 + k] = sigma(arm, &z, drive),
+            Ev::Entry => {
+                r[5] = sigma(arm, &z, shape.d);
+                let m = shape.torque(p, te + 1e-12 * t_final.max(1.0));
+                let mm = [m[0].unwrap_or(0.0), m[1].unwrap_or(0.0)];
+                r[6] = sigma_dot(arm, &z, &mm, shape.d);
+            }
+            Ev::Exit => {}
+            Ev::End => {
+                for i in 0..4 {
+                    r[i] = z[i] - xf[i];
+                }
+            }
+        }
+    }
+    Ok(Pass {
+        residual: r,
+        samples,
+    })
+}
+
+fn inf_norm(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |m, x| m.max(x.abs()))
+}
+
+/// The run of `drive`'s switchings around `t` whose gaps are below `0.1·T`, when it has
+/// at least two switchings: `(first index, last index)`.
+fn cluster(u: &Relay, drive: usize, t: f64) -> Option<(usize, usize)> {
+    let sw = u.switches(drive);
+    if sw.len() < 2 {
+        return None;
+    }
+    let gap = 0.1 * u.t_final();
+    // The switching nearest to t.
+    let mid = (0..sw.len()).min_by(|&a, &b| (sw[a] - t).abs().total_cmp(&(sw[b] - t).abs()))?;
+    let (mut lo, mut hi) = (mid, mid);
+    while lo > 0 && sw[lo] - sw[lo - 1] < gap {
+        lo -= 1;
+    }
+    while hi + 1 < sw.len() && sw[hi + 1] - sw[hi] < gap {
+        hi += 1;
+    }
+    (hi > lo).then_some((lo, hi))
+}
+
+/// Tries to replace the chattering part of the relay control `u` (switchings bunching
+/// up where its certificate `c` finds the largest violation) by a singular arc, and
+/// solves for the singular extremal, starting from the certificate's costate. `None`
+/// when there is no such cluster, Newton fails, or the ordering of the times breaks.
+/// The result carries its own certificate; check its status. [`super::optimize`] calls
+/// this where its relay search ends in chattering.
+///
+/// ```
+/// use regionmap::{model::{Arm, Endpoints}, optimal, solve};
+/// // At l = 0.5, target (1, −3), M1 is singular on about [1.17, 1.48].
+/// let arm = Arm::paper().with_l(0.5).unwrap();
+/// let e = Endpoints::from_origin([1.0, -3.0]);
+/// let best = solve::solve(&arm, &e, &Default::default()).best().cloned().unwrap();
+/// let u = best.mode.relay(&arm, best.times).unwrap();
+/// let o = optimal::optimize(&arm, &e, &u, &Default::default()).unwrap();
+/// let s = o.singular.as_ref().unwrap();
+/// assert_eq!(s.control.arc.drive, 1);
+/// assert_eq!(s.certificate.status.name(), "extremal");
+/// assert!(o.t_final < o.control.t_final()); // below every relay control found
+/// ```
+pub fn singular_extremal(
+    arm: &Arm,
+    e: &Endpoints,
+    u: &Relay,
+    c: &Certificate,
+    opts: &OptimumOptions,
+) -> Option<SingularSolution> {
+    let (drive, at) = c.violation_at?;
+    let drive = drive - 1;
+    let (lambda0, h0) = (c.lambda0, c.hamiltonian);
+    let (lo, hi) = cluster(u, drive, at)?;
+    if h0.is_nan() || h0 <= 0.0 {
+        return None;
+    }
+    let sw = u.switches(drive);
+    let spacing = (sw[hi] - sw[lo]) / (hi - lo) as f64;
+    let te = (sw[lo] - 0.5 * spacing).max(0.5 * sw[lo]);
+    let tx = sw[hi] + 0.5 * spacing;
+    let flip = |s: i8, k: usize| if k % 2 == 0 { s } else { -s };
+    let first = u.first_sign();
+    let shape = Shape {
+        d: drive,
+        first,
+        exit_sign: flip(first[drive], hi + 1),
+        limits: u.limits(),
+        n_before: lo,
+        n_after: sw.len() - hi - 1,
+        n_other: u.switches(1 - drive).len(),
+    };
+    let mut p: Vec<f64> = lambda0.iter().map(|v| v / h0).collect();
+    p.push(u.t_final());
+    p.push(te);
+    p.push(tx);
+    p.extend_from_slice(&sw[..lo]);
+    p.extend_from_slice(&sw[hi + 1..]);
+    p.extend_from_slice(u.switches(1 - drive));
+    if !shape.ordered(&p) {
+        return None;
+    }
+    let tol = opts.tol;
+    let aim = 1e-2 * opts.residual_tol;
+    let n = shape.n();
+    let eval = |p: &[f64]| -> Option<Vec<f64>> {
+        if !shape.ordered(p) {
+            return None;
+        }
+        shoot(arm, e, &shape, p, tol, 0.0).ok().map(|s| s.residual)
+    };
+    let mut r = eval(&p)?;
+    let mut iterations = 0;
+    let mut cond = f64::NAN;
+    for _ in 0..40 {
+        if inf_norm(&r) <= aim {
+            break;
+        }
+        iterations += 1;
+        // Forward-difference Jacobian.
+        let mut jac = DMatrix::zeros(n, n);
+        for j in 0..n {
+            let h = 1e-7 * p[j].abs().max(1.0);
+            let mut q = p.clone();
+            q[j] += h;
+            // Forward, or backward where the forward point breaks the ordering.
+            let (rq, sign) = match eval(&q) {
+                Some(v) => (v, 1.0),
+                None => {
+                    q[j] = p[j] - h;
+                    (eval(&q)?, -1.0)
+                }
+            };
+            for i in 0..n {
+                jac[(i, j)] = sign * (rq[i] - r[i]) / h;
+            }
+        }
+        let svd = jac.clone().svd(true, true);
+        let s = &svd.singular_values;
+        cond = s.max() / s.min().max(1e-300);
+        let step = svd
+            .solve(&(-DVector::from_column_slice(&r)), 1e-14 * s.max())
+            .ok()?;
+        let r0 = inf_norm(&r);
+        let mut alpha = 1.0;
+        let mut accepted = false;
+        for _ in 0..12 {
+            let q: Vec<f64> = p
+                .iter()
+                .zip(step.iter())
+                .map(|(a, b)| a + alpha * b)
+                .collect();
+            if let Some(rq) = eval(&q) {
+                if inf_norm(&rq) < r0 {
+                    p = q;
+                    r = rq;
+                    accepted = true;
+                    break;
+                }
+            }
+            alpha *= 0.5;
+        }
+        if !accepted {
+            return None;
+        }
+    }
+    if inf_norm(&r) > aim {
+        return None;
+    }
+    check(
+        arm,
+        e,
+        &shape,
+        &p,
+        opts,
+        iterations,
+        cond,
+        inf_norm(&r[4..]),
+    )
+}
+
+/// Re-simulates the shooting solution at the verification tolerance and certifies it.
+#[allow(clippy::too_many_arguments)]
+fn check(
+    arm: &Arm,
+    e: &Endpoints,
+    shape: &Shape,
+    p: &[f64],
+    opts: &OptimumOptions,
+    iterations: usize,
+    conditioning: f64,
+    switch_residual: f64,
+) -> Option<SingularSolution> {
+    let verify = crate::solve::verification_tol(opts.tol);
+    let t_final = p[4];
+    let dt = t_final / (opts.certify.samples_per_unit * t_final).max(64.0);
+    let pass = shoot(arm, e, shape, p, verify, dt).ok()?;
+    let residual = inf_norm(&pass.residual[..4]);
+    let d = shape.d;
+    let (te, tx) = (p[5], p[6]);
+    let (before, after) = shape.own(p);
+    let other = shape.other(p);
+    let mut points = Vec::with_capacity(pass.samples.len());
+    let mut torque_range = [f64::INFINITY, f64::NEG_INFINITY];
+    let mut kelley_min = f64::INFINITY;
+    for (t, z, m) in &pass.samples {
+        let rhs = ZFlow { arm, m: *m, d };
+        let (mm, b) = rhs.torques(z);
+        if m[d].is_none() {
+            torque_range[0] = torque_range[0].min(mm[d]);
+            torque_range[1] = torque_range[1].max(mm[d]);
+            kelley_min = kelley_min.min(b);
+        }
+        let sig = [sigma(arm, z, 0), sigma(arm, z, 1)];
+        let x = [z[0], z[1], z[2], z[3]];
+        let lam = [z[4], z[5], z[6], z[7]];
+        points.push((*t, sig, hamiltonian(arm, &x, &lam, &mm), mm, m[d].is_none()));
+    }
+    let scale = points
+        .iter()
+        .flat_map(|p| [p.1[0].abs(), p.1[1].abs()])
+        .fold(0.0f64, f64::max)
+        .max(1e-300);
+    let w = 1e-9 + 1e-6 * t_final;
+    let near = |dr: usize, t: f64| {
+        let list: Vec<f64> = if dr == d {
+            before
+                .iter()
+                .chain(&after)
+                .copied()
+                .chain([te, tx])
+                .collect()
+        } else {
+            other.clone()
+        };
+        list.iter().any(|&s| (s - t).abs() <= w)
+    };
+    let mut max_violation = 0.0f64;
+    let mut violation_at = None;
+    let mut sing_sigma = 0.0f64;
+    let mut samples = Vec::with_capacity(points.len());
+    for &(t, sig, h, mm, on_arc) in &points {
+        let sig_n = [sig[0] / scale, sig[1] / scale];
+        for dr in 0..2 {
+            if near(dr, t) {
+                continue;
+            }
+            if dr == d && on_arc {
+                sing_sigma = sing_sigma.max(sig_n[dr].abs());
+                continue;
+            }
+            let wrong = -sig_n[dr] * mm[dr].signum();
+            if wrong > max_violation {
+                max_violation = wrong;
+                violation_at = Some((dr + 1, t));
+            }
+        }
+        samples.push(CostateSample {
+            t,
+            sigma: sig_n,
+            h: h / scale,
+            m: mm,
+        });
+    }
+    let hamiltonian_end = samples.last().map_or(0.0, |s| s.h);
+    let hamiltonian_drift = samples
+        .iter()
+        .map(|s| (s.h - hamiltonian_end).abs())
+        .fold(0.0, f64::max)
+        / hamiltonian_end.abs().max(1.0);
+    let lim = shape.limits[d];
+    let kelley_n = kelley_min / scale;
+    let vt = opts.certify.violation_tol;
+    let mut reason = None;
+    let status = if residual > opts.residual_tol {
+        reason = Some(format!("misses its target: max |(3.2)| = {residual:.3e}"));
+        PmpStatus::NotExtremal
+    } else if max_violation > vt {
+        let (dr, t) = violation_at.expect("a violation has a place");
+        reason = Some(format!("σ{dr} has the wrong sign at t = {t:.6}"));
+        PmpStatus::NotExtremal
+    } else if torque_range[0] < -lim * (1.0 + 1e-9) || torque_range[1] > lim * (1.0 + 1e-9) {
+        reason = Some(format!(
+            "the singular torque of M{} leaves [−{lim}, {lim}]: [{:.4}, {:.4}]",
+            d + 1,
+            torque_range[0],
+            torque_range[1]
+        ));
+        PmpStatus::NotExtremal
+    } else if kelley_n.is_nan() || kelley_n < 0.0 {
+        reason = Some(format!(
+            "the generalised Legendre–Clebsch condition fails: ∂σ''/∂M = {kelley_n:.3e} < 0"
+        ));
+        PmpStatus::NotExtremal
+    } else if sing_sigma > 1e-6
+        || hamiltonian_drift > 1e-6
+        || hamiltonian_end.is_nan()
+        || hamiltonian_end <= 0.0
+    {
+        reason = Some(format!(
+            "σ{} drifts off zero on its singular arc ({sing_sigma:.1e}) or H is not constant and positive ({hamiltonian_drift:.1e})",
+            d + 1
+        ));
+        PmpStatus::NotExtremal
+    } else {
+        PmpStatus::Extremal
+    };
+    let certificate = Certificate {
+        status,
+        max_violation,
+        violation_at,
+        reason,
+        null_residual: switch_residual,
+        conditioning,
+        null_dimension: 1,
+        hamiltonian: hamiltonian_end,
+        hamiltonian_drift,
+        residual,
+        lambda0: [p[0], p[1], p[2], p[3]].map(|v| v / scale),
+        samples,
+    };
+    let mut switches = [Vec::new(), Vec::new()];
+    switches[d] = before.iter().chain(&after).copied().collect();
+    switches[1 - d] = other;
+    Some(SingularSolution {
+        control: SingularControl {
+            limits: shape.limits,
+            first_sign: shape.first,
+            switches,
+            arc: SingularArc {
+                drive: d + 1,
+                t_entry: te,
+                t_exit: tx,
+                sign_before: if before.len() % 2 == 0 {
+                    shape.first[d]
+                } else {
+                    -shape.first[d]
+                },
+                sign_after: shape.exit_sign,
+                torque_range,
+                kelley_min: kelley_n,
+            },
+            t_final,
+            lambda0: [p[0], p[1], p[2], p[3]],
+        },
+        residual,
+        certificate,
+        iterations,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn generic_dynamics_match_the_model() {
+        let arm = Arm::paper().with_l(0.5).unwrap();
+        let x = [0.3, -0.7, 1.9, 0.4];
+        let m = [1.3, -0.6];
+        let a = dynamics(&arm, &x, &m);
+        let b = arm.rhs(&x, m);
+        for i in 0..4 {
+            assert!((a[i] - b[i]).abs() < 1e-15);
+        }
+        // The costate equation against the analytic Jacobian.
+        let lam = [0.2, -1.1, 0.5, 0.9];
+        let g = costate_rhs(&arm, &x, &lam, &m);
+        let jac = arm.jacobian(&x, m);
+        for j in 0..4 {
+            let want: f64 = -(0..4).map(|i| jac[i][j] * lam[i]).sum::<f64>();
+            assert!((g[j] - want).abs() < 1e-13, "{j}: {} vs {want}", g[j]);
+        }
+    }
+
+    #[test]
+    fn sigma_derivatives_match_finite_differences_along_the_flow() {
+        let arm = Arm::paper().with_l(0.5).unwrap();
+        let z = [0.3, -0.7, 1.9, 0.4, 0.2, -1.1, 0.5, 0.9];
+        let m = [1.3, -0.6];
+        let h = 1e-5;
+        let step = |z: &[f64; 8], s: f64| {
+            // RK4 step of z' = flow(z, m).
+            let f = |y: &[f64; 8]| flow(&arm, y, &m);
+            let add = |a: &[f64; 8], b: &[f64; 8], c: f64| -> [f64; 8] {
+                std::array::from_fn(|i| a[i] + c * b[i])
+            };
+            let k1 = f(z);
+            let k2 = f(&add(z, &k1, s / 2.0));
+            let k3 = f(&add(z, &k2, s / 2.0));
+            let k4 = f(&add(z, &k3, s));
+            std::array::from_fn(|i| z[i] + s / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+        };
+        for d in 0..2 {
+            let (zp, zm) = (step(&z, h), step(&z, -h));
+            let (sp, s0, sm) = (sigma(&arm, &zp, d), sigma(&arm, &z, d), sigma(&arm, &zm, d));
+            let d1 = (sp - sm) / (2.0 * h);
+            let d2 = (sp - 2.0 * s0 + sm) / (h * h);
+            assert!((d1 - sigma_dot(&arm, &z, &m, d)).abs() < 1e-8);
+            assert!(
+                (d2 - sigma_ddot(&arm, &z, &m, d)).abs() < 1e-4,
+                "{d2} vs {}",
+                sigma_ddot(&arm, &z, &m, d)
+            );
+        }
+        // σ_d' does not depend on M_d.
+        let mut m2 = m;
+        m2[0] = -1.7;
+        assert!((sigma_dot(&arm, &z, &m, 0) - sigma_dot(&arm, &z, &m2, 0)).abs() < 1e-13);
+    }
+}
