@@ -26,8 +26,8 @@ use nalgebra::{DMatrix, DVector};
 use super::certificate::{Certificate, CostateSample, PmpStatus};
 use super::sto::OptimumOptions;
 use crate::control::Relay;
+use crate::integrate::Tolerance;
 use crate::integrate::dop853::{self, Flow, Options, Rhs};
-use crate::integrate::{IntegrationError, Tolerance};
 use crate::model::{Arm, Endpoints};
 
 /// A number type for the generic dynamics: `f64` or a dual number over one.
@@ -152,15 +152,33 @@ fn hamiltonian<S: Scalar>(arm: &Arm, x: &[S; 4], lam: &[S; 4], m: &[S; 2]) -> S 
     (1..4).fold(lam[0] * f[0], |acc, i| acc + lam[i] * f[i])
 }
 
-/// `λ' = −∂H/∂x`.
+/// `λ' = −(∂f/∂x)ᵀ λ`, from the analytic Jacobian (the formulas of
+/// [`Arm::linearization`], generic): only `φ1 − φ2` enters, so columns 0 and 2 are
+/// opposite.
 fn costate_rhs<S: Scalar>(arm: &Arm, x: &[S; 4], lam: &[S; 4], m: &[S; 2]) -> [S; 4] {
-    let lam_d = lam.map(Dual::c);
-    let m_d = m.map(Dual::c);
-    std::array::from_fn(|j| {
-        let mut x_d = x.map(Dual::c);
-        x_d[j].d = S::cst(1.0);
-        -hamiltonian(arm, &x_d, &lam_d, &m_d).d
-    })
+    let (s, c) = (x[0] - x[2]).sin_cos();
+    let (l, j1, i2) = (S::cst(arm.l()), S::cst(arm.j1()), S::cst(arm.i2()));
+    let (lc, ls) = (l * c, l * s);
+    let inv_det = S::cst(1.0) / (j1 * i2 - lc * lc);
+    let two = S::cst(2.0);
+    let zero = S::cst(0.0);
+    let b1 = m[0] - m[1] - ls * x[3] * x[3];
+    let b2 = m[1] + ls * x[1] * x[1];
+    let a1 = (i2 * b1 - lc * b2) * inv_det;
+    let a2 = (j1 * b2 - lc * b1) * inv_det;
+    let inv = |r1: S, r2: S| [(i2 * r1 - lc * r2) * inv_det, (j1 * r2 - lc * r1) * inv_det];
+    // ∂(a1, a2)/∂δ (δ = φ1 − φ2), ∂/∂φ1', ∂/∂φ2'.
+    let ad = inv(-(lc * x[3] * x[3]) + ls * a2, lc * x[1] * x[1] + ls * a1);
+    let aw1 = inv(zero, two * ls * x[1]);
+    let aw2 = inv(-(two * ls * x[3]), zero);
+    // λ' = −Jᵀλ with J rows [0,1,0,0], [ad0, aw1_0, −ad0, aw2_0], [0,0,0,1], [ad1, aw1_1, −ad1, aw2_1].
+    let g_d = lam[1] * ad[0] + lam[3] * ad[1];
+    [
+        -g_d,
+        -(lam[0] + lam[1] * aw1[0] + lam[3] * aw1[1]),
+        g_d,
+        -(lam[2] + lam[1] * aw2[0] + lam[3] * aw2[1]),
+    ]
 }
 
 /// `z' = (f, −∂H/∂x)` on `z = (x, λ)`.
@@ -172,13 +190,19 @@ fn flow<S: Scalar>(arm: &Arm, z: &[S; 8], m: &[S; 2]) -> [S; 8] {
     [f[0], f[1], f[2], f[3], g[0], g[1], g[2], g[3]]
 }
 
-/// `σ_d = ∂H/∂M_d`.
+/// `σ_d = ∂H/∂M_d = b_dᵀ λ`, `b_d = ∂f/∂M_d` (analytic).
 fn sigma<S: Scalar>(arm: &Arm, z: &[S; 8], d: usize) -> S {
-    let x = [z[0], z[1], z[2], z[3]].map(Dual::c);
-    let lam = [z[4], z[5], z[6], z[7]].map(Dual::c);
-    let mut m = [Dual::cst(0.0); 2];
-    m[d].d = S::cst(1.0);
-    hamiltonian(arm, &x, &lam, &m).d
+    let (_, c) = (z[0] - z[2]).sin_cos();
+    let (l, j1, i2) = (S::cst(arm.l()), S::cst(arm.j1()), S::cst(arm.i2()));
+    let lc = l * c;
+    let det = j1 * i2 - lc * lc;
+    // ∂(b1, b2)/∂M: M1 → (1, 0), M2 → (−1, 1); then a = D⁻¹ b.
+    let (r1, r2) = if d == 0 {
+        (S::cst(1.0), S::cst(0.0))
+    } else {
+        (S::cst(-1.0), S::cst(1.0))
+    };
+    (z[5] * (i2 * r1 - lc * r2) + z[7] * (j1 * r2 - lc * r1)) / det
 }
 
 /// `σ_d'` along `z' = flow(z, M)` (independent of `M_d`).
@@ -386,7 +410,7 @@ fn shoot(
     p: &[f64],
     tol: Tolerance,
     dt: f64,
-) -> Result<Pass, IntegrationError> {
+) -> Option<Pass> {
     let t_final = p[4];
     let (te, tx) = (p[5], p[6]);
     // Events: (time, which condition: index of switch, or entry/exit/end markers).
@@ -435,18 +459,37 @@ fn shoot(
                 tol,
                 n_err: 0,
                 h0: h,
+                max_steps: MAX_STEPS,
                 ..Options::default()
             };
+            let on_arc = m[shape.d].is_none();
+            let lim = shape.limits[shape.d];
+            let mut wild = false;
             let mut next_sample = if dt > 0.0 { t } else { f64::INFINITY };
-            let end = dop853::integrate(&rhs, t, z, te_k, opts, dt > 0.0, |_, _, _, _, step| {
+            let end = dop853::integrate(&rhs, t, z, te_k, opts, dt > 0.0, |_, _, t1, y1, step| {
                 if let Some(st) = step {
                     while next_sample < st.t1() && next_sample < te_k {
                         samples.push((next_sample, st.at(next_sample), m));
                         next_sample += dt;
                     }
                 }
+                // A singular torque far outside its bounds: a wrong guess, not worth
+                // integrating on (it makes the flow stiff).
+                let torque = if on_arc {
+                    rhs.torques(y1).0[shape.d].abs()
+                } else {
+                    0.0
+                };
+                if torque.is_nan() || torque > WILD * lim {
+                    wild = true;
+                    return Flow::StopAt(t1);
+                }
                 Flow::Continue
-            })?;
+            })
+            .ok()?;
+            if wild {
+                return None;
+            }
             h = end.h_next;
             z = end.y;
             if dt > 0.0 {
@@ -470,7 +513,7 @@ fn shoot(
             }
         }
     }
-    Ok(Pass {
+    Some(Pass {
         residual: r,
         samples,
     })
@@ -479,6 +522,15 @@ fn shoot(
 fn inf_norm(v: &[f64]) -> f64 {
     v.iter().fold(0.0, |m, x| m.max(x.abs()))
 }
+
+/// Newton iterations of the shooting.
+const MAX_NEWTON: usize = 15;
+
+/// Step limit of one arc of the shooting (a regular one takes a few hundred).
+const MAX_STEPS: usize = 5000;
+
+/// A singular torque beyond `WILD·M⁰` during the iterations stops that shot.
+const WILD: f64 = 4.0;
 
 /// The run of `drive`'s switchings around `t` whose gaps are below `0.1·T`, when it has
 /// at least two switchings: `(first index, last index)`.
@@ -566,12 +618,15 @@ pub fn singular_extremal(
         if !shape.ordered(p) {
             return None;
         }
-        shoot(arm, e, &shape, p, tol, 0.0).ok().map(|s| s.residual)
+        shoot(arm, e, &shape, p, tol, 0.0).map(|s| s.residual)
     };
     let mut r = eval(&p)?;
     let mut iterations = 0;
     let mut cond = f64::NAN;
-    for _ in 0..40 {
+    // Newton from a good guess converges in a few steps; a slow start means the cluster
+    // is not a singular arc of this structure (or the guess is off): give up early.
+    let mut slow = 0;
+    for _ in 0..MAX_NEWTON {
         if inf_norm(&r) <= aim {
             break;
         }
@@ -622,6 +677,14 @@ pub fn singular_extremal(
         if !accepted {
             return None;
         }
+        slow = if inf_norm(&r) > 0.25 * r0 {
+            slow + 1
+        } else {
+            0
+        };
+        if slow >= 3 {
+            return None;
+        }
     }
     if inf_norm(&r) > aim {
         return None;
@@ -653,7 +716,7 @@ fn check(
     let verify = crate::solve::verification_tol(opts.tol);
     let t_final = p[4];
     let dt = t_final / (opts.certify.samples_per_unit * t_final).max(64.0);
-    let pass = shoot(arm, e, shape, p, verify, dt).ok()?;
+    let pass = shoot(arm, e, shape, p, verify, dt)?;
     let residual = inf_norm(&pass.residual[..4]);
     let d = shape.d;
     let (te, tx) = (p[5], p[6]);
@@ -829,6 +892,19 @@ mod tests {
         for j in 0..4 {
             let want: f64 = -(0..4).map(|i| jac[i][j] * lam[i]).sum::<f64>();
             assert!((g[j] - want).abs() < 1e-13, "{j}: {} vs {want}", g[j]);
+            // And against −∂H/∂x_j by a dual number through the dynamics alone.
+            let mut xd = x.map(Dual::c);
+            xd[j].d = 1.0;
+            let hd = hamiltonian(&arm, &xd, &lam.map(Dual::c), &m.map(Dual::c));
+            assert!((g[j] + hd.d).abs() < 1e-13, "{j}: {} vs {}", g[j], -hd.d);
+        }
+        // σ_d = ∂H/∂M_d, against a dual number in M_d.
+        let z = [x[0], x[1], x[2], x[3], lam[0], lam[1], lam[2], lam[3]];
+        for d in 0..2 {
+            let mut md = m.map(Dual::c);
+            md[d].d = 1.0;
+            let hd = hamiltonian(&arm, &x.map(Dual::c), &lam.map(Dual::c), &md);
+            assert!((sigma(&arm, &z, d) - hd.d).abs() < 1e-14);
         }
     }
 
