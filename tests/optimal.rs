@@ -349,3 +349,50 @@ fn at_l_0_5_target_1_m3_the_optimum_has_a_singular_arc_of_m1() {
         o.t_final
     );
 }
+
+#[test]
+fn the_costate_sign_is_fixed_by_h_nonnegative() {
+    // At l = 0.5, target (π, −4π/3), sign agreement alone would pick the costate with
+    // H < 0 (σ1 "wrong" only near t = 0); the maximum principle requires H ≥ 0, and with
+    // that costate the three-switch control is far from optimal.
+    let arm = Arm::paper().with_l(0.5).unwrap();
+    let e = Endpoints::from_origin([std::f64::consts::PI, -4.0 * std::f64::consts::FRAC_PI_3]);
+    let (u, t3) = best_relay(&arm, &e);
+    let c = optimal::certify(&arm, &e, &u, &Default::default()).unwrap();
+    assert!(c.hamiltonian > 0.0, "H = {}", c.hamiltonian);
+    assert_eq!(c.status, PmpStatus::NotExtremal);
+    let o = optimal::optimize(&arm, &e, &u, &Default::default()).unwrap();
+    assert_eq!(
+        o.certificate.status,
+        PmpStatus::Extremal,
+        "{:?}",
+        o.certificate.reason
+    );
+    assert!(o.certificate.hamiltonian > 0.0);
+    assert!(o.t_final < 0.9 * t3, "{} vs {t3}", o.t_final);
+    let x = integrate::final_state(&arm, e.x0(), &o.control, Tolerance::uniform(1e-14)).unwrap();
+    let xf = e.x_target();
+    assert!((0..4).all(|i| (x[i] - xf[i]).abs() < 1e-9), "{x:?}");
+    // Over random targets and arms, every certificate with a unique costate has H ≥ 0.
+    let mut rng = Rng::new(29);
+    for _ in 0..40 {
+        let arm = Arm::new(
+            rng.uniform(0.1, 0.6),
+            rng.uniform(0.3, 0.6),
+            rng.uniform(0.0, 0.5),
+            rng.uniform(0.5, 2.5),
+        )
+        .unwrap();
+        let e = Endpoints::from_origin([rng.uniform(-6.0, 6.0), rng.uniform(-6.0, 6.0)]);
+        let (u, _) = best_relay(&arm, &e);
+        let c = optimal::certify(&arm, &e, &u, &Default::default()).unwrap();
+        if c.null_dimension == 1 {
+            assert!(
+                c.hamiltonian >= -1e-9,
+                "{:?}: H = {}",
+                e.target,
+                c.hamiltonian
+            );
+        }
+    }
+}

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Independent validation of the true optimum: direct transcription with CasADi + IPOPT
-# (from PyPI, in target/compare-venv; not a dependency of the crate or of CI) at a dozen
+# (from PyPI, in target/compare-venv; not a dependency of the crate or of CI) at thirteen
 # targets for l = 0.2 and l = 0.5, side by side with `regionmap solve --optimal`.
 set -euo pipefail
 cd "$(dirname "$0")/../.."

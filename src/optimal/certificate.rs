@@ -288,7 +288,25 @@ pub fn certify(
             }
         }
     }
-    let lam_t = candidates
+    // The maximum principle fixes the sign of λ by H = λᵀf ≥ 0 (λ₀ ≥ 0): among the
+    // candidates with H > 0 (relative to their σ range) take the best sign agreement;
+    // only when none has (abnormal, H ≈ 0) may agreement alone decide.
+    let h_of = |lam: &State| {
+        let p = points.last().expect("samples");
+        let l: State = std::array::from_fn(|i| (0..4).map(|j| p.lam_map[i][j] * lam[j]).sum());
+        dot(&l, &arm.rhs(&p.x, p.m))
+    };
+    let positive: Vec<State> = candidates
+        .iter()
+        .copied()
+        .filter(|c| h_of(c) > opts.violation_tol * evaluate(c).1)
+        .collect();
+    let pool = if positive.is_empty() {
+        &candidates
+    } else {
+        &positive
+    };
+    let lam_t = pool
         .iter()
         .copied()
         .max_by(|a, b| evaluate(a).0.total_cmp(&evaluate(b).0))
