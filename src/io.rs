@@ -376,13 +376,17 @@ pub fn grid_csv(sweep: &Sweep) -> Vec<u8> {
     out
 }
 
-/// Columns appended by `sweep --optimal`.
-pub const OPTIMAL_HEADER: [&str; 5] = [
+/// Columns appended by `sweep --optimal`: the three-switch answer's certificate
+/// (`pmp_status`), the optimum found (`T_opt`, its sign changes per drive, `gap`), and
+/// the optimum's own certificate and number of singular arcs.
+pub const OPTIMAL_HEADER: [&str; 7] = [
     "pmp_status",
     "T_opt",
     "M1_switch_count",
     "M2_switch_count",
     "gap",
+    "T_opt_pmp_status",
+    "T_opt_singular_arcs",
 ];
 
 /// [`grid_csv`] streamed to a writer; with the [`OPTIMAL_HEADER`] columns when the sweep
@@ -440,6 +444,14 @@ pub fn write_grid_csv<W: Write>(sweep: &Sweep, out: W) -> std::io::Result<()> {
                     .unwrap_or_default(),
             );
             row.push(opt(a.zip(t).and_then(|(a, t)| a.gap(t.t_final))));
+            row.push(
+                o.map(|o| o.certificate.status.name().to_string())
+                    .unwrap_or_default(),
+            );
+            row.push(
+                o.map(|o| usize::from(o.singular.is_some()).to_string())
+                    .unwrap_or_default(),
+            );
         }
         w.write_record(&row)?;
     }

@@ -326,7 +326,9 @@ fn sweep_optimal_adds_the_columns_and_draws_the_gap() {
             "T_opt",
             "M1_switch_count",
             "M2_switch_count",
-            "gap"
+            "gap",
+            "T_opt_pmp_status",
+            "T_opt_singular_arcs"
         ]
     );
     for line in text.lines().skip(1) {
@@ -341,6 +343,11 @@ fn sweep_optimal_adds_the_columns_and_draws_the_gap() {
         );
         assert!(t_opt <= t + 1e-12, "{line}");
         assert!((gap - (t / t_opt - 1.0)).abs() < 1e-12);
+        assert!(
+            ["extremal", "not_extremal", "singular"].contains(&f[18]),
+            "{line}"
+        );
+        assert!(["0", "1"].contains(&f[19]), "{line}");
     }
     assert_eq!(&std::fs::read(&out).unwrap()[..4], b"\x89PNG");
     let err = String::from_utf8_lossy(&o.stderr);

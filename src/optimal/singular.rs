@@ -367,22 +367,26 @@ struct ZFlow<'a> {
     arm: &'a Arm,
     m: [Option<f64>; 2],
     d: usize,
+    /// The singular torque is saturated at `±lim` (a converged arc stays inside; a poor
+    /// guess would otherwise make the flow stiff).
+    lim: f64,
 }
 
 impl ZFlow<'_> {
-    fn torques(&self, z: &[f64; 8]) -> ([f64; 2], f64) {
+    /// Torques, Kelley coefficient and the unsaturated singular torque (NaN off the arc).
+    fn torques(&self, z: &[f64; 8]) -> ([f64; 2], f64, f64) {
         let o = 1 - self.d;
         let mut m = [0.0; 2];
         m[o] = self.m[o].unwrap_or(0.0);
         match self.m[self.d] {
             Some(v) => {
                 m[self.d] = v;
-                (m, f64::NAN)
+                (m, f64::NAN, f64::NAN)
             }
             None => {
                 let (u, b) = singular_torque(self.arm, z, m, self.d);
-                m[self.d] = u;
-                (m, b)
+                m[self.d] = u.clamp(-self.lim, self.lim);
+                (m, b, u)
             }
         }
     }
@@ -390,7 +394,7 @@ impl ZFlow<'_> {
 
 impl Rhs<8> for ZFlow<'_> {
     fn eval(&self, _t: f64, y: &[f64; 8], dy: &mut [f64; 8]) {
-        let (m, _) = self.torques(y);
+        let (m, _, _) = self.torques(y);
         *dy = flow(self.arm, y, &m);
     }
 }
@@ -454,7 +458,12 @@ fn shoot(
     for &(te_k, ev) in &events {
         if te_k > t {
             let m = shape.torque(p, 0.5 * (t + te_k));
-            let rhs = ZFlow { arm, m, d: shape.d };
+            let rhs = ZFlow {
+                arm,
+                m,
+                d: shape.d,
+                lim: shape.limits[shape.d],
+            };
             let opts = Options {
                 tol,
                 n_err: 0,
@@ -462,34 +471,17 @@ fn shoot(
                 max_steps: MAX_STEPS,
                 ..Options::default()
             };
-            let on_arc = m[shape.d].is_none();
-            let lim = shape.limits[shape.d];
-            let mut wild = false;
             let mut next_sample = if dt > 0.0 { t } else { f64::INFINITY };
-            let end = dop853::integrate(&rhs, t, z, te_k, opts, dt > 0.0, |_, _, t1, y1, step| {
+            let end = dop853::integrate(&rhs, t, z, te_k, opts, dt > 0.0, |_, _, _, _, step| {
                 if let Some(st) = step {
                     while next_sample < st.t1() && next_sample < te_k {
                         samples.push((next_sample, st.at(next_sample), m));
                         next_sample += dt;
                     }
                 }
-                // A singular torque far outside its bounds: a wrong guess, not worth
-                // integrating on (it makes the flow stiff).
-                let torque = if on_arc {
-                    rhs.torques(y1).0[shape.d].abs()
-                } else {
-                    0.0
-                };
-                if torque.is_nan() || torque > WILD * lim {
-                    wild = true;
-                    return Flow::StopAt(t1);
-                }
                 Flow::Continue
             })
             .ok()?;
-            if wild {
-                return None;
-            }
             h = end.h_next;
             z = end.y;
             if dt > 0.0 {
@@ -528,9 +520,6 @@ const MAX_NEWTON: usize = 15;
 
 /// Step limit of one arc of the shooting (a regular one takes a few hundred).
 const MAX_STEPS: usize = 5000;
-
-/// A singular torque beyond `WILD·M⁰` during the iterations stops that shot.
-const WILD: f64 = 4.0;
 
 /// The run of `drive`'s switchings around `t` whose gaps are below `0.1·T`, when it has
 /// at least two switchings: `(first index, last index)`.
@@ -589,7 +578,8 @@ pub fn singular_extremal(
     let sw = u.switches(drive);
     let spacing = (sw[hi] - sw[lo]) / (hi - lo) as f64;
     let te = (sw[lo] - 0.5 * spacing).max(0.5 * sw[lo]);
-    let tx = sw[hi] + 0.5 * spacing;
+    // Generically a short bang arc follows the exit even when the chattering runs up to T.
+    let tx = (sw[hi] + 0.5 * spacing).min(0.5 * (sw[hi] + u.t_final()));
     let flip = |s: i8, k: usize| if k % 2 == 0 { s } else { -s };
     let first = u.first_sign();
     let shape = Shape {
@@ -726,11 +716,17 @@ fn check(
     let mut torque_range = [f64::INFINITY, f64::NEG_INFINITY];
     let mut kelley_min = f64::INFINITY;
     for (t, z, m) in &pass.samples {
-        let rhs = ZFlow { arm, m: *m, d };
-        let (mm, b) = rhs.torques(z);
+        let rhs = ZFlow {
+            arm,
+            m: *m,
+            d,
+            lim: shape.limits[d],
+        };
+        let (mm, b, raw) = rhs.torques(z);
         if m[d].is_none() {
-            torque_range[0] = torque_range[0].min(mm[d]);
-            torque_range[1] = torque_range[1].max(mm[d]);
+            // The unsaturated value: a converged singular arc needs no saturation.
+            torque_range[0] = torque_range[0].min(raw);
+            torque_range[1] = torque_range[1].max(raw);
             kelley_min = kelley_min.min(b);
         }
         let sig = [sigma(arm, z, 0), sigma(arm, z, 1)];
