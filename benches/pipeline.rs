@@ -109,3 +109,18 @@ fn optimum_l05_target_1_2(b: Bencher) {
         regionmap::optimal::analyse(&arm, black_box(&e), &best, &Default::default()).unwrap()
     });
 }
+
+/// Certificate, relay search and singular-arc shooting at l = 0.5, target (1, −3):
+/// the relay search chatters (12 switchings), the shooting finds M1 singular.
+#[divan::bench]
+fn optimum_l05_target_1_m3_singular(b: Bencher) {
+    let arm = Arm::paper().with_l(0.5).unwrap();
+    let e = Endpoints::from_origin([1.0, -3.0]);
+    let best = solve::solve(&arm, &e, &SolverOptions::default())
+        .best()
+        .cloned()
+        .unwrap();
+    b.bench(|| {
+        regionmap::optimal::analyse(&arm, black_box(&e), &best, &Default::default()).unwrap()
+    });
+}

@@ -296,20 +296,20 @@ pub fn certify(
         let l: State = std::array::from_fn(|i| (0..4).map(|j| p.lam_map[i][j] * lam[j]).sum());
         dot(&l, &arm.rhs(&p.x, p.m))
     };
-    let positive: Vec<State> = candidates
+    // Each candidate scored once: (λ(T), worst sign margin, σ scale, H).
+    let scored: Vec<(State, f64, f64, f64)> = candidates
         .iter()
-        .copied()
-        .filter(|c| h_of(c) > opts.violation_tol * evaluate(c).1)
+        .map(|c| {
+            let (worst, scale) = evaluate(c);
+            (*c, worst, scale, h_of(c))
+        })
         .collect();
-    let pool = if positive.is_empty() {
-        &candidates
-    } else {
-        &positive
-    };
-    let lam_t = pool
+    let any_positive = scored.iter().any(|s| s.3 > opts.violation_tol * s.2);
+    let lam_t = scored
         .iter()
-        .copied()
-        .max_by(|a, b| evaluate(a).0.total_cmp(&evaluate(b).0))
+        .filter(|s| !any_positive || s.3 > opts.violation_tol * s.2)
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|s| s.0)
         .expect("candidates");
     let (_, scale) = evaluate(&lam_t);
     let lam_t: State = lam_t.map(|v| v / scale);
