@@ -83,15 +83,20 @@ fn default_map_end_to_end(b: Bencher) {
     });
 }
 
+/// The fastest three-switch solution at `e` (the setup of the maximum-principle benches).
+fn best_three_switch(arm: &Arm, e: &Endpoints) -> regionmap::solve::ModeSolution {
+    solve::solve(arm, e, &SolverOptions::default())
+        .best()
+        .cloned()
+        .unwrap()
+}
+
 /// The maximum-principle certificate of the paper's three-switch answer (extremal).
 #[divan::bench]
 fn certify_paper_example(b: Bencher) {
     let arm = Arm::paper();
     let e = Endpoints::from_origin([1.0, 2.0]);
-    let best = solve::solve(&arm, &e, &SolverOptions::default())
-        .best()
-        .cloned()
-        .unwrap();
+    let best = best_three_switch(&arm, &e);
     let u = best.mode.relay(&arm, best.times).unwrap();
     b.bench(|| regionmap::optimal::certify(&arm, black_box(&e), &u, &Default::default()).unwrap());
 }
@@ -101,10 +106,7 @@ fn certify_paper_example(b: Bencher) {
 fn optimum_l05_target_1_2(b: Bencher) {
     let arm = Arm::paper().with_l(0.5).unwrap();
     let e = Endpoints::from_origin([1.0, 2.0]);
-    let best = solve::solve(&arm, &e, &SolverOptions::default())
-        .best()
-        .cloned()
-        .unwrap();
+    let best = best_three_switch(&arm, &e);
     b.bench(|| {
         regionmap::optimal::analyse(&arm, black_box(&e), &best, &Default::default()).unwrap()
     });
@@ -116,10 +118,7 @@ fn optimum_l05_target_1_2(b: Bencher) {
 fn optimum_l05_target_1_m3_singular(b: Bencher) {
     let arm = Arm::paper().with_l(0.5).unwrap();
     let e = Endpoints::from_origin([1.0, -3.0]);
-    let best = solve::solve(&arm, &e, &SolverOptions::default())
-        .best()
-        .cloned()
-        .unwrap();
+    let best = best_three_switch(&arm, &e);
     b.bench(|| {
         regionmap::optimal::analyse(&arm, black_box(&e), &best, &Default::default()).unwrap()
     });

@@ -634,11 +634,10 @@ pub fn solve_mode_seeded(
     let linear_seed = Seed::guess(e.target, linear::frozen_guess(arm, e, mode));
     let extra = (!seeds.contains(&linear_seed)).then_some(linear_seed);
     let all: Vec<Seed> = seeds.iter().copied().chain(extra).collect();
-    let first_err = match solve_from_seeds(arm, e, mode, &all, opts) {
+    let err = match solve_from_seeds(arm, e, mode, &all, opts) {
         Ok(s) => return Ok(s),
-        Err(err) => Some(err),
+        Err(err) => err,
     };
-    let err = first_err.expect("at least the closed-form seed was tried");
     if let Ok(s) = continuation_in_l(arm, e, mode, opts) {
         return Ok(s);
     }

@@ -313,12 +313,12 @@ impl Shape {
     fn n(&self) -> usize {
         7 + self.n_before + self.n_after + self.n_other
     }
-    fn own(&self, p: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    fn own<'p>(&self, p: &'p [f64]) -> (&'p [f64], &'p [f64]) {
         let a = 7 + self.n_before;
-        (p[7..a].to_vec(), p[a..a + self.n_after].to_vec())
+        (&p[7..a], &p[a..a + self.n_after])
     }
-    fn other(&self, p: &[f64]) -> Vec<f64> {
-        p[7 + self.n_before + self.n_after..].to_vec()
+    fn other<'p>(&self, p: &'p [f64]) -> &'p [f64] {
+        &p[7 + self.n_before + self.n_after..]
     }
     fn ordered(&self, p: &[f64]) -> bool {
         let (t, te, tx) = (p[4], p[5], p[6]);
@@ -329,9 +329,9 @@ impl Shape {
             && 0.0 < te
             && te < tx
             && tx < t
-            && inc(&before)
-            && inc(&after)
-            && inc(&other)
+            && inc(before)
+            && inc(after)
+            && inc(other)
             && before.iter().all(|&s| 0.0 < s && s < te)
             && after.iter().all(|&s| tx < s && s < t)
             && other.iter().all(|&s| 0.0 < s && s < t)
@@ -347,17 +347,17 @@ impl Shape {
         };
         let o = 1 - self.d;
         let mut m = [None; 2];
-        m[o] = Some(level(self.first[o], flips(&self.other(p)), self.limits[o]));
+        m[o] = Some(level(self.first[o], flips(self.other(p)), self.limits[o]));
         m[self.d] = if t < te {
             Some(level(
                 self.first[self.d],
-                flips(&before),
+                flips(before),
                 self.limits[self.d],
             ))
         } else if t < tx {
             None
         } else {
-            Some(level(self.exit_sign, flips(&after), self.limits[self.d]))
+            Some(level(self.exit_sign, flips(after), self.limits[self.d]))
         };
         m
     }
@@ -428,11 +428,11 @@ fn shoot(
     let (before, after) = shape.own(p);
     let mut events: Vec<(f64, Ev)> = Vec::new();
     let mut k = 0;
-    for &s in before.iter().chain(&after) {
+    for &s in before.iter().chain(after) {
         events.push((s, Ev::Switch(shape.d, k)));
         k += 1;
     }
-    for s in shape.other(p) {
+    for &s in shape.other(p) {
         events.push((s, Ev::Switch(1 - shape.d, k)));
         k += 1;
     }
@@ -744,12 +744,12 @@ fn check(
         let list: Vec<f64> = if dr == d {
             before
                 .iter()
-                .chain(&after)
+                .chain(after)
                 .copied()
                 .chain([te, tx])
                 .collect()
         } else {
-            other.clone()
+            other.to_vec()
         };
         list.iter().any(|&s| (s - t).abs() <= w)
     };
@@ -838,8 +838,8 @@ fn check(
         samples,
     };
     let mut switches = [Vec::new(), Vec::new()];
-    switches[d] = before.iter().chain(&after).copied().collect();
-    switches[1 - d] = other;
+    switches[d] = before.iter().chain(after).copied().collect();
+    switches[1 - d] = other.to_vec();
     Some(SingularSolution {
         control: SingularControl {
             limits: shape.limits,
