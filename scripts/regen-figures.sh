@@ -18,5 +18,14 @@ $B arm --target 1,2 --out output/arm.pdf
 $B sweep --l 0.2 --csv output/tmap.csv --out output/tmap.png --no-progress
 $B sweep --l 0.5 --csv output/tmap-l0.5.csv --out output/tmap-l0.5.png --no-progress
 $B sweep --optimal --l 0.5 --grid 61 --csv output/gap-l0.5.csv --out output/gap-l0.5.png --no-progress
+# The time-optimal control: Fig. 3, the arm, the comparison, the maps of optimal structures.
+$B trajectory --optimal --l 0.5 --target 1,2 --out output/fig3-optimal-l0.5.png
+$B trajectory --optimal --l 0.5 --target 1,-3 --out output/fig3-optimal-singular.png
+$B trajectory --optimal --compare --l 0.5 --target 1,-3 --out output/fig3-compare-singular.png
+$B trajectory --optimal --compare --l 0.5 --target 1,-3 --out output/fig3-compare-singular.pdf
+$B arm --optimal --l 0.5 --target 1,2 --out output/arm-optimal-l0.5.png
+$B arm --optimal --l 0.5 --target 1,-3 --out output/arm-optimal-singular.png
+$B sweep --optimal --l 0.2 --grid 61 --csv output/structure-l0.2.csv --out output/structure-l0.2.png --color-by structure --no-progress
+$B sweep --optimal --l 0.5 --grid 61 --csv output/structure-l0.5.csv --out output/structure-l0.5.png --color-by structure --no-progress
 rm_csv  # the CSV files are not committed (see .gitignore); the figures are
 ls -l output/

@@ -17,7 +17,7 @@
 use thiserror::Error;
 
 use crate::boundary::{self, Boundary, TraceOptions};
-use crate::control::Relay;
+use crate::control::{Control, Relay};
 use crate::error::{OptionError, count_in_range, in_range};
 use crate::integrate::{self, IntegrationError, Sample, Tolerance};
 use crate::model::{Arm, Endpoints, ModelError, Scale, SiArm};
@@ -116,6 +116,15 @@ pub enum ProblemError {
     /// Simulating an answer failed.
     #[error("simulation failed: {0}")]
     Integration(#[from] IntegrationError),
+    /// The answer has no time-optimal control to show (not analysed, or the search
+    /// failed).
+    #[error("no time-optimal control for target ({}, {}): {reason}", target[0], target[1])]
+    NoOptimum {
+        /// The target.
+        target: [f64; 2],
+        /// Why.
+        reason: String,
+    },
 }
 
 /// Builds a [`Problem`]: the arm (dimensionless or SI), the start and the options.
@@ -242,6 +251,15 @@ pub struct MapSweep {
     pub sweep: Sweep,
 }
 
+/// The time histories of the time-optimal control of an answer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OptimalTrajectory {
+    /// The control as data (bang arcs, singular arcs with their tabulated torque).
+    pub control: Control,
+    /// Samples in absolute angles (see [`Problem::optimal_trajectory`]).
+    pub samples: Vec<Sample>,
+}
+
 /// The time histories of an answer.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Trajectory {
@@ -249,6 +267,41 @@ pub struct Trajectory {
     pub control: Relay,
     /// Samples in absolute angles.
     pub samples: Vec<Sample>,
+}
+
+/// The optimum of an analysed answer, or why there is none.
+fn optimum_of(t: &TargetAnswer) -> Result<&crate::optimal::Optimum, ProblemError> {
+    let target = t.endpoints.target;
+    match t.analysis.as_ref().map(|a| &a.optimum) {
+        Some(Ok(o)) => Ok(o),
+        Some(Err(e)) => Err(ProblemError::NoOptimum {
+            target,
+            reason: e.to_string(),
+        }),
+        None => Err(ProblemError::NoOptimum {
+            target,
+            reason: "the answer was not analysed (use solve_optimal)".into(),
+        }),
+    }
+}
+
+/// The sample step of a trajectory: finite and positive.
+fn check_dt(dt: f64) -> Result<(), OptionError> {
+    in_range(
+        "dt",
+        dt,
+        f64::MIN_POSITIVE,
+        f64::MAX,
+        "must be finite and positive",
+    )
+}
+
+/// Samples of the rotated frame (1.6) in absolute angles.
+fn absolute(samples: &mut [Sample], start: [f64; 2]) {
+    for p in samples {
+        p.x[0] += start[0];
+        p.x[2] += start[0];
+    }
 }
 
 impl Problem {
@@ -551,13 +604,7 @@ impl Problem {
     /// The time histories of the best three-switch control of `t`: samples every `dt`
     /// (dimensionless), at every switching instant and at T, in absolute angles.
     pub fn trajectory(&self, t: &TargetAnswer, dt: f64) -> Result<Trajectory, ProblemError> {
-        in_range(
-            "dt",
-            dt,
-            f64::MIN_POSITIVE,
-            f64::MAX,
-            "must be finite and positive",
-        )?;
+        check_dt(dt)?;
         let best = t.answer.best().ok_or(ProblemError::NoSolution {
             target: t.endpoints.target,
         })?;
@@ -567,11 +614,45 @@ impl Problem {
             .expect("a solution's times are feasible");
         let mut samples =
             integrate::samples(&self.arm, t.endpoints.x0(), &control, dt, self.tolerance())?;
-        let s = t.endpoints.start;
-        for p in &mut samples {
-            p.x[0] += s[0];
-            p.x[2] += s[0];
-        }
+        absolute(&mut samples, t.endpoints.start);
         Ok(Trajectory { control, samples })
+    }
+
+    /// The time histories of the time-optimal control of `t` (an answer of
+    /// [`Self::solve_optimal`]): samples every `dt` (dimensionless), at every switching
+    /// instant, at each singular arc's entry and exit and at the optimum's T, in absolute
+    /// angles; torques right-continuous (on a singular arc the singular torque at that
+    /// instant; at T those of the last arcs).
+    ///
+    /// ```
+    /// use regionmap::{model::Arm, pipeline::Problem};
+    /// let arm = Arm::paper().with_l(0.5).unwrap();
+    /// let problem = Problem::builder().arm(arm).build().unwrap();
+    /// let t = problem.solve_optimal([1.0, 2.0]).unwrap();
+    /// let traj = problem.optimal_trajectory(&t, 0.01).unwrap();
+    /// let last = traj.samples.last().unwrap();
+    /// assert!((last.t - 2.053524).abs() < 1e-6); // below the three-switch 2.131657
+    /// assert!((last.x[0] - 1.0).abs() < 1e-9 && (last.x[2] - 2.0).abs() < 1e-9);
+    /// assert_eq!(traj.control.structure().to_string(), "M1 −+−, M2 +−+");
+    /// ```
+    pub fn optimal_trajectory(
+        &self,
+        t: &TargetAnswer,
+        dt: f64,
+    ) -> Result<OptimalTrajectory, ProblemError> {
+        check_dt(dt)?;
+        let o = optimum_of(t)?;
+        let control = self.optimal_control(t)?;
+        let mut samples = o.samples(&self.arm, &t.endpoints, dt, self.tolerance())?;
+        absolute(&mut samples, t.endpoints.start);
+        Ok(OptimalTrajectory { control, samples })
+    }
+
+    /// The time-optimal control of `t` (an answer of [`Self::solve_optimal`]) as data: its
+    /// bang arcs, and a singular arc's torque tabulated so that integrating the state under
+    /// its linear interpolant meets the target within [`crate::optimal::TABLE_AIM`].
+    pub fn optimal_control(&self, t: &TargetAnswer) -> Result<Control, ProblemError> {
+        let o = optimum_of(t)?;
+        Ok(o.control_data(&self.arm, &t.endpoints, self.tolerance())?)
     }
 }

@@ -410,7 +410,8 @@ fn sweep_optimal_adds_the_columns_and_draws_the_gap() {
             "M2_switch_count",
             "gap",
             "T_opt_pmp_status",
-            "T_opt_singular_arcs"
+            "T_opt_singular_arcs",
+            "T_opt_structure"
         ]
     );
     for line in text.lines().skip(1) {
@@ -427,6 +428,15 @@ fn sweep_optimal_adds_the_columns_and_draws_the_gap() {
         assert!((gap - (t / t_opt - 1.0)).abs() < 1e-12);
         assert!(f[18].parse::<PmpStatus>().is_ok(), "{line}");
         assert!(["0", "1"].contains(&f[19]), "{line}");
+        // The structure agrees with the counts: `+-;+-+` has 1 and 2 sign changes.
+        let (m1, m2) = f[20].split_once(';').expect("M1;M2");
+        let changes = |s: &str| {
+            let signs: Vec<char> = s.chars().filter(|c| *c != 's').collect();
+            signs.windows(2).filter(|w| w[0] != w[1]).count()
+        };
+        assert_eq!(changes(m1).to_string(), f[15], "{line}");
+        assert_eq!(changes(m2).to_string(), f[16], "{line}");
+        assert_eq!(f[20].contains('s'), f[19] == "1", "{line}");
     }
     assert_eq!(&std::fs::read(&out).unwrap()[..4], b"\x89PNG");
     let err = String::from_utf8_lossy(&o.stderr);

@@ -113,6 +113,54 @@ fn tmap_small_grid() {
     check("tmap", &Heatmap::tmap(&ms, None));
 }
 
+/// The singular case of the README: l = 0.5, target (1, −3), analysed.
+fn singular_case() -> (Problem, TargetAnswer) {
+    let arm = regionmap::model::Arm::paper().with_l(0.5).unwrap();
+    let problem = Problem::builder().arm(arm).build().unwrap();
+    let t = problem.solve_optimal([1.0, -3.0]).unwrap();
+    (problem, t)
+}
+
+#[test]
+fn fig3_of_the_optimum_with_its_singular_arc() {
+    let (problem, t) = singular_case();
+    let opt = problem.optimal_trajectory(&t, 0.003).unwrap();
+    check(
+        "fig3-optimal",
+        &models::fig3_optimal(&problem, &t, &opt, None),
+    );
+}
+
+#[test]
+fn fig3_of_the_optimum_against_the_three_switch_control() {
+    let (problem, t) = singular_case();
+    let opt = problem.optimal_trajectory(&t, 0.003).unwrap();
+    let best = t.answer.best().unwrap();
+    let three = problem.trajectory(&t, best.times.t_final / 600.0).unwrap();
+    check(
+        "fig3-compare",
+        &models::fig3_optimal(&problem, &t, &opt, Some(&three)),
+    );
+}
+
+#[test]
+fn arm_under_the_optimum() {
+    let (problem, t) = singular_case();
+    let opt = problem.optimal_trajectory(&t, 1.717119 / 59.0).unwrap();
+    check(
+        "arm-optimal",
+        &models::arm_figure_optimal(&problem, &t, &opt, 1.0, 14),
+    );
+}
+
+#[test]
+fn structure_map_small_grid() {
+    let arm = regionmap::model::Arm::paper().with_l(0.5).unwrap();
+    let problem = Problem::builder().arm(arm).grid(11).build().unwrap();
+    let ms = problem.sweep_optimal(&Silent).unwrap();
+    check("structure", &Heatmap::structures(&ms));
+}
+
 #[test]
 fn rendering_is_byte_identical_run_to_run() {
     let (problem, t) = paper_solution();

@@ -65,7 +65,7 @@ fn library_and_command_line_give_identical_json_at_200_random_targets() {
         .into();
         let out = cli(&args);
         let library = match answer {
-            Ok(t) => io::answer_json(&t, None),
+            Ok(t) => io::answer_json(&problem, &t),
             Err(e) => {
                 // Where the regions cannot be built (branches that close a sector), both
                 // say so, with the same reason.

@@ -152,9 +152,19 @@ pub fn positive(flag: &str, value: f64) -> Result<(), CliError> {
     }
 }
 
-/// The answer for `target`, which must have a solution (exit status 1 otherwise).
-pub fn solved(p: &Problem, target: [f64; 2]) -> Result<crate::pipeline::TargetAnswer, CliError> {
-    let t = p.solve(target).map_err(library_error)?;
+/// The answer for `target` (analysed with `optimal`), which must have a solution (exit
+/// status 1 otherwise).
+pub fn solved(
+    p: &Problem,
+    target: [f64; 2],
+    optimal: bool,
+) -> Result<crate::pipeline::TargetAnswer, CliError> {
+    let t = if optimal {
+        p.solve_optimal(target)
+    } else {
+        p.solve(target)
+    }
+    .map_err(library_error)?;
     if t.answer.best().is_none() {
         return Err(CliError::failed(format!(
             "no three-switch mode converged for target ({}, {}); `regionmap solve` lists the reasons",
@@ -162,6 +172,22 @@ pub fn solved(p: &Problem, target: [f64; 2]) -> Result<crate::pipeline::TargetAn
         )));
     }
     Ok(t)
+}
+
+/// T of the time-optimal control of an analysed answer (exit status 1 when the search
+/// failed).
+pub fn optimal_t(t: &crate::pipeline::TargetAnswer) -> Result<f64, CliError> {
+    match t.analysis.as_ref().map(|a| &a.optimum) {
+        Some(Ok(o)) => Ok(o.t_final),
+        Some(Err(e)) => Err(CliError::failed(format!(
+            "no time-optimal control for target ({}, {}): {e}",
+            t.endpoints.target[0], t.endpoints.target[1]
+        ))),
+        None => Err(CliError::failed(format!(
+            "no time-optimal control for target ({}, {}): it is the start, or there is no three-switch answer to search from",
+            t.endpoints.target[0], t.endpoints.target[1]
+        ))),
+    }
 }
 
 /// The validated problem of the model and grid options (the params file read once).

@@ -4,7 +4,9 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::args::{FigureArgs, GridArgs, ModelArgs, parse_pair, positive, problem, solved};
+use super::args::{
+    FigureArgs, GridArgs, ModelArgs, optimal_t, parse_pair, positive, problem, solved,
+};
 use super::files::{figure_output, render_error, write};
 use super::{CliError, library_error};
 use crate::plot::{self, ArmFigure, Format, models};
@@ -27,6 +29,10 @@ pub struct ArmArgs {
     /// Length of link 2 (O2 to the gripper) over L1; for drawing only.
     #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     pub l2: f64,
+    /// Draw the time-optimal control (searched as by `solve --optimal`) instead of the
+    /// best three-switch one.
+    #[arg(long)]
+    pub optimal: bool,
     /// The arm and the start.
     #[command(flatten)]
     pub model: ModelArgs,
@@ -50,15 +56,25 @@ pub fn run(a: &ArmArgs) -> Result<u8, CliError> {
     }
     positive("--l2", a.l2)?;
     let p = problem(&a.model, &a.grid, 60)?;
-    let t = solved(&p, a.target)?;
-    let best = t.answer.best().expect("solved");
-    let traj = p
-        .trajectory(&t, best.times.t_final / (FRAMES - 1) as f64)
-        .map_err(library_error)?;
-    let fig = models::arm_figure(&p, &t, &traj, a.l2, a.instants);
+    let t = solved(&p, a.target, a.optimal)?;
+    let three;
+    let optimum;
+    let fig = if a.optimal {
+        let t_opt = optimal_t(&t)?;
+        optimum = p
+            .optimal_trajectory(&t, t_opt / (FRAMES - 1) as f64)
+            .map_err(library_error)?;
+        models::arm_figure_optimal(&p, &t, &optimum, a.l2, a.instants)
+    } else {
+        let best = t.answer.best().expect("solved");
+        three = p
+            .trajectory(&t, best.times.t_final / (FRAMES - 1) as f64)
+            .map_err(library_error)?;
+        models::arm_figure(&p, &t, &three, a.l2, a.instants)
+    };
     let bytes = match format {
         Format::Gif => {
-            let frames: Vec<ArmFigure> = (0..traj.samples.len())
+            let frames: Vec<ArmFigure> = (0..fig.samples.len())
                 .map(|k| ArmFigure {
                     frame: Some(k),
                     ..fig.clone()

@@ -82,12 +82,15 @@ pub enum Command {
     /// Fig. 3 for one target: angles, velocities and torques against time.
     ///
     /// The best three-switch control of `solve`, simulated; the switching instants are
-    /// marked. --csv writes the samples.
+    /// marked. With --optimal the time-optimal control of `solve --optimal` instead
+    /// (singular arcs shaded, the three-switch T marked; --compare overlays the
+    /// three-switch histories). --csv writes the samples.
     Trajectory(TrajectoryArgs),
     /// The moving arm in the plane for one target (still image, or an animated GIF).
     ///
-    /// Both links at evenly spaced instants of the best three-switch control, with the
-    /// gripper's path; the view is cropped to what the motion reaches.
+    /// Both links at evenly spaced instants of the best three-switch control (with
+    /// --optimal, of the time-optimal one), with the gripper's path; the view is cropped
+    /// to what the motion reaches.
     Arm(ArmArgs),
 }
 
@@ -159,7 +162,8 @@ pub fn library_error(e: ProblemError) -> CliError {
         other @ (ProblemError::Map(_)
         | ProblemError::Unclassified { .. }
         | ProblemError::NoSolution { .. }
-        | ProblemError::Integration(_)) => CliError::failed(other.to_string()),
+        | ProblemError::Integration(_)
+        | ProblemError::NoOptimum { .. }) => CliError::failed(other.to_string()),
     }
 }
 

@@ -42,7 +42,7 @@ pub fn run(a: &SolveArgs) -> Result<u8, CliError> {
     }
     .map_err(library_error)?;
     if a.json {
-        let v = io::answer_json(&t, p.scale());
+        let v = io::answer_json(&p, &t);
         println!("{}", serde_json::to_string_pretty(&v).expect("JSON"));
     } else {
         print!("{}", describe(&t, p.arm(), p.scale()));

@@ -11,6 +11,20 @@ use super::text::{optimal_summary, summary};
 use super::{CliError, library_error};
 use crate::plot::{self, Heatmap};
 
+/// What a sweep's map shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ColorBy {
+    /// T of the best three-switch control.
+    #[value(name = "T")]
+    T,
+    /// The gap T/T_opt − 1, in %.
+    Gap,
+    /// T of the time-optimal control found.
+    TOpt,
+    /// The switching structure of the time-optimal control.
+    Structure,
+}
+
 /// `regionmap sweep`.
 #[derive(Debug, Args)]
 pub struct SweepArgs {
@@ -19,16 +33,21 @@ pub struct SweepArgs {
     /// also t1_s, t2_s, t3_s, T_s, T_other_beta_s (and T_opt_s).
     #[arg(long, value_name = "FILE")]
     pub csv: PathBuf,
-    /// Also draw T over the grid as a heatmap (.svg, .png or .pdf); with --optimal, the
-    /// gap T/T_opt − 1 instead.
-    #[arg(long, value_name = "TMAP.svg|TMAP.png|TMAP.pdf")]
+    /// Also draw a map over the grid (.svg, .png or .pdf), coloured as --color-by says.
+    #[arg(long, value_name = "MAP.svg|MAP.png|MAP.pdf")]
     pub out: Option<PathBuf>,
+    /// What the map's colours show: `T` (the three-switch control's T; the default
+    /// without --optimal), `gap` (T/T_opt − 1 in %; the default with --optimal),
+    /// `t-opt` (T of the optimum found) or `structure` (the optimum's switching
+    /// structure); the last three need --optimal.
+    #[arg(long, value_enum)]
+    pub color_by: Option<ColorBy>,
     /// The figure's size and axes.
     #[command(flatten)]
     pub figure: AngleFigureArgs,
     /// Certify every point's answer with the maximum principle and search the true
     /// optimum (adds the CSV columns pmp_status, T_opt, M1_switch_count, M2_switch_count,
-    /// gap, T_opt_pmp_status, T_opt_singular_arcs).
+    /// gap, T_opt_pmp_status, T_opt_singular_arcs, T_opt_structure).
     #[arg(long)]
     pub optimal: bool,
     /// The grid.
@@ -52,6 +71,24 @@ pub fn run(a: &SweepArgs) -> Result<u8, CliError> {
         None => None,
     };
     let size = a.figure.size.size()?;
+    let color_by = a
+        .color_by
+        .unwrap_or(if a.optimal { ColorBy::Gap } else { ColorBy::T });
+    if a.color_by.is_some() && a.out.is_none() {
+        return Err(CliError::usage(
+            "--color-by: there is no map to colour without --out",
+        ));
+    }
+    if color_by != ColorBy::T && !a.optimal {
+        return Err(CliError::usage(format!(
+            "--color-by {}: needs --optimal (only T is known without it)",
+            match color_by {
+                ColorBy::Gap => "gap",
+                ColorBy::TOpt => "t-opt",
+                _ => "structure",
+            }
+        )));
+    }
     let bars = Bars::new(a.no_progress);
     let ms = if a.optimal {
         p.sweep_optimal(&bars)
@@ -60,10 +97,11 @@ pub fn run(a: &SweepArgs) -> Result<u8, CliError> {
     }
     .map_err(library_error)?;
     if let (Some(out), Some(format)) = (&a.out, format) {
-        let mut fig = if a.optimal {
-            Heatmap::gap(&ms)
-        } else {
-            Heatmap::tmap(&ms, p.scale())
+        let mut fig = match color_by {
+            ColorBy::T => Heatmap::tmap(&ms, p.scale()),
+            ColorBy::Gap => Heatmap::gap(&ms),
+            ColorBy::TOpt => Heatmap::t_opt(&ms, p.scale()),
+            ColorBy::Structure => Heatmap::structures(&ms),
         };
         fig.ticks = a.figure.ticks.into();
         let bytes = plot::render_sized(&fig, format, size).map_err(render_error)?;

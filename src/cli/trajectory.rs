@@ -4,7 +4,9 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::args::{FigureArgs, GridArgs, ModelArgs, parse_pair, positive, problem, solved};
+use super::args::{
+    FigureArgs, GridArgs, ModelArgs, optimal_t, parse_pair, positive, problem, solved,
+};
 use super::files::{check_output, figure_output, render_error, write};
 use super::{CliError, library_error};
 use crate::io;
@@ -30,6 +32,15 @@ pub struct TrajectoryArgs {
     /// Sample step of the CSV: dimensionless, or in seconds with --params.
     #[arg(long, default_value_t = 0.01, allow_hyphen_values = true)]
     pub dt: f64,
+    /// Show the time-optimal control (searched as by `solve --optimal`): its switchings,
+    /// singular arcs shaded, the three-switch T marked; the CSV then holds its samples,
+    /// with rows also at each singular arc's entry and exit (on a singular arc M is the
+    /// singular torque at that instant).
+    #[arg(long)]
+    pub optimal: bool,
+    /// With --optimal: overlay the three-switch time histories faintly.
+    #[arg(long, requires = "optimal")]
+    pub compare: bool,
     /// The arm and the start.
     #[command(flatten)]
     pub model: ModelArgs,
@@ -47,24 +58,46 @@ pub fn run(a: &TrajectoryArgs) -> Result<u8, CliError> {
     }
     positive("--dt", a.dt)?;
     let p = problem(&a.model, &a.grid, 60)?;
-    let t = solved(&p, a.target)?;
+    let t = solved(&p, a.target, a.optimal)?;
     let best = t.answer.best().expect("solved");
     let units = models::units(&p);
     let dt = a.dt / units.time;
-    if best.times.t_final / dt > 1e7 {
+    let t_end = if a.optimal {
+        optimal_t(&t)?
+    } else {
+        best.times.t_final
+    };
+    if t_end / dt > 1e7 {
         return Err(CliError::usage(format!(
             "--dt = {}: more than 10⁷ samples",
             a.dt
         )));
     }
-    let dense = p
+    let three = p
         .trajectory(&t, best.times.t_final / 600.0)
         .map_err(library_error)?;
-    let bytes =
-        plot::render_sized(&models::fig3(&p, &t, &dense), format, size).map_err(render_error)?;
-    if let Some(csv) = &a.csv {
-        let rows = p.trajectory(&t, dt).map_err(library_error)?;
-        write("--csv", csv, &io::trajectory_csv(&rows.samples, p.scale()))?;
+    let (bytes, rows) = if a.optimal {
+        let dense = p
+            .optimal_trajectory(&t, t_end / 600.0)
+            .map_err(library_error)?;
+        let fig = models::fig3_optimal(&p, &t, &dense, a.compare.then_some(&three));
+        let bytes = plot::render_sized(&fig, format, size).map_err(render_error)?;
+        let rows = match &a.csv {
+            Some(_) => Some(p.optimal_trajectory(&t, dt).map_err(library_error)?.samples),
+            None => None,
+        };
+        (bytes, rows)
+    } else {
+        let fig = models::fig3(&p, &t, &three);
+        let bytes = plot::render_sized(&fig, format, size).map_err(render_error)?;
+        let rows = match &a.csv {
+            Some(_) => Some(p.trajectory(&t, dt).map_err(library_error)?.samples),
+            None => None,
+        };
+        (bytes, rows)
+    };
+    if let (Some(csv), Some(rows)) = (&a.csv, rows) {
+        write("--csv", csv, &io::trajectory_csv(&rows, p.scale()))?;
         eprintln!("wrote {}", csv.display());
     }
     write("--out", &a.out, &bytes)?;

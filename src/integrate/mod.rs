@@ -21,7 +21,7 @@ pub fn verification_tol(tol: Tolerance) -> Tolerance {
     }
 }
 
-use crate::control::{Arc, Relay};
+use crate::control::{Arc, ArcKind, Control, Relay};
 use crate::model::{Arm, State, dynamics};
 use crate::numerics::{IDENTITY, Mat4, illinois, mat_mul, mat_vec};
 use dop853::{Flow, Options, Rhs, integrate};
@@ -197,6 +197,79 @@ pub fn final_state(
             arc.t0,
             with_cs(&x),
             arc.t1,
+            options(tol, h, 4),
+            false,
+            |_, _, _, _, _| Flow::Continue,
+        )?;
+        x = state_of(&end.y);
+        h = end.h_next;
+    }
+    Ok(x)
+}
+
+/// The state with torques linear in time on a piece `[a, b]` (with `c, s`).
+struct RampFlow<'a> {
+    arm: &'a Arm,
+    a: f64,
+    b: f64,
+    m_a: [f64; 2],
+    m_b: [f64; 2],
+}
+
+impl Rhs<6> for RampFlow<'_> {
+    #[inline]
+    fn eval(&self, t: f64, y: &[f64; 6], dy: &mut [f64; 6]) {
+        let w = if self.b > self.a {
+            ((t - self.a) / (self.b - self.a)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let m = std::array::from_fn(|d| self.m_a[d] + w * (self.m_b[d] - self.m_a[d]));
+        StateFlow { arm: self.arm, m }.eval(t, y, dy);
+    }
+}
+
+/// State at `T` from `x0` under a general [`Control`]: bang arcs at their torque,
+/// singular arcs at the linear interpolant of their table, integrated piece by piece
+/// between consecutive boundaries and table points (where the torque is linear).
+///
+/// ```
+/// use regionmap::{control::{Control, Relay}, integrate, model::Arm};
+/// let arm = Arm::new(1.0 / 3.0, 1.0 / 3.0, 0.0, 2.0).unwrap();
+/// let u = Relay::new([2.0, 1.0], [1, 1], [vec![1.0], vec![5.0 / 6.0, 11.0 / 6.0]], 2.0).unwrap();
+/// let x = integrate::end_state(&arm, [0.0; 4], &Control::from_relay(&u), integrate::DEFAULT_TOL).unwrap();
+/// assert!((x[0] - 1.0).abs() < 1e-12 && (x[2] - 2.0).abs() < 1e-12);
+/// ```
+pub fn end_state(
+    arm: &Arm,
+    x0: State,
+    u: &Control,
+    tol: Tolerance,
+) -> Result<State, IntegrationError> {
+    let mut cuts = u.boundaries();
+    for a in u.singular_arcs() {
+        if let ArcKind::Singular { samples } = &a.kind {
+            cuts.extend(samples.iter().map(|p| p[0]));
+        }
+    }
+    cuts.sort_by(f64::total_cmp);
+    cuts.dedup();
+    let mut x = x0;
+    let mut h = 0.0;
+    for w in cuts.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let flow = RampFlow {
+            arm,
+            a,
+            b,
+            m_a: u.torque(a),
+            m_b: u.torque_left(b),
+        };
+        let end = integrate(
+            &flow,
+            a,
+            with_cs(&x),
+            b,
             options(tol, h, 4),
             false,
             |_, _, _, _, _| Flow::Continue,

@@ -74,9 +74,10 @@ pub fn grid_csv(sweep: &Sweep, scale: Option<Scale>) -> Vec<u8> {
 }
 
 /// Columns appended by `sweep --optimal`: the three-switch answer's certificate
-/// (`pmp_status`), the optimum found (`T_opt`, its sign changes per drive, `gap`), and
-/// the optimum's own certificate and number of singular arcs.
-pub const OPTIMAL_HEADER: [&str; 7] = [
+/// (`pmp_status`), the optimum found (`T_opt`, its sign changes per drive, `gap`), the
+/// optimum's own certificate, its number of singular arcs and its switching structure
+/// (`+-;+-+`: the pieces of M1, then of M2; `s` a singular arc).
+pub const OPTIMAL_HEADER: [&str; 8] = [
     "pmp_status",
     "T_opt",
     "M1_switch_count",
@@ -84,6 +85,7 @@ pub const OPTIMAL_HEADER: [&str; 7] = [
     "gap",
     "T_opt_pmp_status",
     "T_opt_singular_arcs",
+    "T_opt_structure",
 ];
 
 /// [`grid_csv`] streamed to a writer; with the [`OPTIMAL_HEADER`] columns when the sweep
@@ -157,6 +159,7 @@ pub fn write_grid_csv<W: Write>(
                 o.map(|o| usize::from(o.singular.is_some()).to_string())
                     .unwrap_or_default(),
             );
+            row.push(o.map(|o| o.structure().key()).unwrap_or_default());
         }
         if let Some(sc) = scale {
             row.push(seconds(t.map(|t| t.t1), sc));

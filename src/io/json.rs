@@ -2,10 +2,11 @@
 
 use serde_json::{Value, json};
 
+use crate::control::{ArcKind, Control};
 use crate::model::Scale;
 use crate::modes::SwitchTimes;
 use crate::optimal::{Analysis, Certificate, Optimum};
-use crate::pipeline::TargetAnswer;
+use crate::pipeline::{Problem, TargetAnswer};
 use crate::status::PointStatus;
 use crate::three_switch::Candidate;
 
@@ -51,6 +52,25 @@ pub fn certificate_json(c: &Certificate) -> Value {
         "hamiltonian": c.hamiltonian,
         "hamiltonian_drift": c.hamiltonian_drift,
     })
+}
+
+/// The `control` array of the `optimal` object: the arcs in order (by start, then drive),
+/// each `drive`, `from`, `to`, `kind` (`bang` with `torque`, or `singular` with `samples`,
+/// `[t, torque]` pairs).
+pub fn control_json(c: &Control) -> Value {
+    let arcs: Vec<Value> = c
+        .arcs()
+        .iter()
+        .map(|a| match &a.kind {
+            ArcKind::Bang { torque } => json!({
+                "drive": a.drive, "from": a.from, "to": a.to, "kind": "bang", "torque": torque,
+            }),
+            ArcKind::Singular { samples } => json!({
+                "drive": a.drive, "from": a.from, "to": a.to, "kind": "singular", "samples": samples,
+            }),
+        })
+        .collect();
+    Value::Array(arcs)
 }
 
 /// The `optimal` object: the time-optimal control found.
@@ -105,13 +125,28 @@ pub fn optimum_json(o: &Optimum, scale: Option<Scale>) -> Value {
     v
 }
 
-/// Adds `pmp` and `optimal` (or `optimal_failure`) to a `solve --json` object.
-pub fn add_analysis(v: &mut Value, a: &Analysis, scale: Option<Scale>) {
+/// Adds `pmp` and `optimal` (or `optimal_failure`) to a `solve --json` object;
+/// `control` is the optimum's control as data (or why it could not be tabulated).
+pub fn add_analysis(
+    v: &mut Value,
+    a: &Analysis,
+    control: Result<Control, String>,
+    scale: Option<Scale>,
+) {
     let obj = v.as_object_mut().expect("object");
     obj.insert("pmp".into(), certificate_json(&a.pmp));
     match &a.optimum {
         Ok(o) => {
-            obj.insert("optimal".into(), optimum_json(o, scale));
+            let mut ov = optimum_json(o, scale);
+            let oo = ov.as_object_mut().expect("object");
+            match control {
+                Ok(c) => oo.insert("control".into(), control_json(&c)),
+                Err(e) => {
+                    oo.insert("control".into(), Value::Null);
+                    oo.insert("control_failure".into(), json!(e))
+                }
+            };
+            obj.insert("optimal".into(), ov);
         }
         Err(e) => {
             obj.insert("optimal".into(), Value::Null);
@@ -125,9 +160,20 @@ pub fn add_analysis(v: &mut Value, a: &Analysis, scale: Option<Scale>) {
 
 /// The JSON object of `regionmap solve --json`: `region`, `status`,
 /// `one_switch_control`, `alpha`, `beta`, `t1`, `t2`, `t3`, `T`, `residual`,
-/// `candidates`, and `seconds` when a scale is given; with an analysis also `pmp` and
-/// `optimal`. Without a solution: `region`, `status` and `candidates` only.
-pub fn answer_json(t: &TargetAnswer, scale: Option<Scale>) -> Value {
+/// `candidates`, and `seconds` when the arm is in SI units; with an analysis also `pmp`
+/// and `optimal` (with its `control`). Without a solution: `region`, `status` and
+/// `candidates` only.
+///
+/// ```
+/// use regionmap::{io, pipeline::Problem};
+/// let problem = Problem::builder().build().unwrap();
+/// let t = problem.solve_optimal([1.0, 2.0]).unwrap();
+/// let v = io::answer_json(&problem, &t);
+/// assert_eq!(v["status"], "ok");
+/// assert_eq!(v["optimal"]["control"][0]["kind"], "bang");
+/// ```
+pub fn answer_json(problem: &Problem, t: &TargetAnswer) -> Value {
+    let scale = problem.scale();
     let answer = &t.answer;
     let candidates: Vec<Value> = answer.candidates.iter().map(candidate_json).collect();
     let Some(best) = answer.best() else {
@@ -157,7 +203,8 @@ pub fn answer_json(t: &TargetAnswer, scale: Option<Scale>) -> Value {
             .insert("seconds".into(), times_json(&times.scaled(scale.time)));
     }
     if let Some(a) = &t.analysis {
-        add_analysis(&mut v, a, scale);
+        let control = problem.optimal_control(t).map_err(|e| e.to_string());
+        add_analysis(&mut v, a, control, scale);
     }
     v
 }

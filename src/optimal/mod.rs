@@ -14,7 +14,7 @@ mod sto;
 pub use certificate::{Certificate, CostateSample, PmpStatus, certify, normalized};
 pub use options::{CertifyOptions, OptimumOptions};
 pub use singular::{SingularArc, SingularControl, SingularSolution, singular_extremal};
-pub use sto::{MAX_SWITCHES, Optimum, OptimumFailure, optimize};
+pub use sto::{MAX_SWITCHES, Optimum, OptimumFailure, TABLE_AIM, optimize};
 
 use crate::control::Relay;
 use crate::integrate::IntegrationError;

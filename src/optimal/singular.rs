@@ -23,10 +23,10 @@ use nalgebra::{DMatrix, DVector};
 
 use super::certificate::{Certificate, CostateSample, PmpStatus};
 use super::options::OptimumOptions;
-use crate::control::Relay;
-use crate::integrate::Tolerance;
+use crate::control::{ArcKind, Control, DriveArc, Piece, Relay, Structure};
 use crate::integrate::dop853::{self, Flow, Options, Rhs};
 use crate::integrate::verification_tol;
+use crate::integrate::{IntegrationError, Tolerance};
 use crate::model::dynamics::{self, Dual, Scalar};
 use crate::model::{Arm, Endpoints};
 use crate::numerics::{backtrack, max_abs, min_norm_solve};
@@ -117,6 +117,36 @@ pub struct SingularControl {
 }
 
 impl SingularControl {
+    /// The switching structure: each drive's bang signs, and `s` where the arc is.
+    pub fn structure(&self) -> Structure {
+        let d = self.arc.drive - 1;
+        let drives = std::array::from_fn(|k| {
+            let sign = |v: i8| if v >= 0 { Piece::Plus } else { Piece::Minus };
+            let flip = |p: Piece| {
+                if p == Piece::Plus {
+                    Piece::Minus
+                } else {
+                    Piece::Plus
+                }
+            };
+            let mut v = vec![sign(self.first_sign[k])];
+            for &s in &self.switches[k] {
+                if k == d && s > self.arc.t_entry && !v.contains(&Piece::Singular) {
+                    v.push(Piece::Singular);
+                    v.push(sign(self.arc.sign_after));
+                }
+                let last = *v.last().expect("not empty");
+                v.push(flip(last));
+            }
+            if k == d && !v.contains(&Piece::Singular) {
+                v.push(Piece::Singular);
+                v.push(sign(self.arc.sign_after));
+            }
+            v
+        });
+        Structure { drives }
+    }
+
     /// Sign changes of each drive's bang parts, counting a passage through the singular
     /// arc from one sign to the other as one (the count a direct transcription sees).
     pub fn switch_counts(&self) -> [usize; 2] {
@@ -357,6 +387,191 @@ fn shoot(
         residual: r,
         samples,
     })
+}
+
+/// The shooting layout and unknowns of a solved singular control.
+fn layout(c: &SingularControl) -> (Shape, Vec<f64>) {
+    let d = c.arc.drive - 1;
+    let own = &c.switches[d];
+    let n_before = own.iter().filter(|&&s| s < c.arc.t_entry).count();
+    let shape = Shape {
+        d,
+        first: c.first_sign,
+        exit_sign: c.arc.sign_after,
+        limits: c.limits,
+        n_before,
+        n_after: own.len() - n_before,
+        n_other: c.switches[1 - d].len(),
+    };
+    let mut p: Vec<f64> = c.lambda0.to_vec();
+    p.extend([c.t_final, c.arc.t_entry, c.arc.t_exit]);
+    p.extend_from_slice(own);
+    p.extend_from_slice(&c.switches[1 - d]);
+    (shape, p)
+}
+
+/// One row of a simulated singular control: time, state, torques applied.
+pub(crate) type Row = (f64, [f64; 4], [f64; 2]);
+
+/// A simulated singular control: rows, and the torques at the end of each piece between
+/// consecutive boundaries (before what happens there).
+struct Simulation {
+    rows: Vec<Row>,
+    ends: Vec<(f64, [f64; 2])>,
+}
+
+/// Integrates `(x, λ)` with the singular torque as feedback over the arcs of `c`, with a
+/// row at every arc boundary (torques just after it; at T those of the last arcs) and at
+/// each of `times` strictly inside an arc.
+fn simulate(
+    arm: &Arm,
+    e: &Endpoints,
+    c: &SingularControl,
+    times: &[f64],
+    tol: Tolerance,
+) -> Result<Simulation, IntegrationError> {
+    let (shape, p) = layout(c);
+    let mut cuts: Vec<f64> = vec![0.0, c.arc.t_entry, c.arc.t_exit, c.t_final];
+    cuts.extend(c.switches.iter().flatten().copied());
+    cuts.sort_by(f64::total_cmp);
+    cuts.dedup();
+    let x0 = e.x0();
+    let mut z = [x0[0], x0[1], x0[2], x0[3], p[0], p[1], p[2], p[3]];
+    let mut rows = Vec::new();
+    let mut ends = Vec::new();
+    let mut h = 0.0;
+    let state = |z: &[f64; 8]| [z[0], z[1], z[2], z[3]];
+    let mut last = [0.0; 2];
+    for w in cuts.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let rhs = ZFlow {
+            arm,
+            m: shape.torque(&p, 0.5 * (a + b)),
+            d: shape.d,
+            lim: shape.limits[shape.d],
+        };
+        rows.push((a, state(&z), rhs.torques(&z).0));
+        let inner: Vec<f64> = times.iter().copied().filter(|&t| t > a && t < b).collect();
+        let mut next = 0;
+        let opts = Options {
+            tol,
+            n_err: 0,
+            h0: h,
+            max_steps: MAX_STEPS,
+            ..Options::default()
+        };
+        let end = dop853::integrate(&rhs, a, z, b, opts, true, |_, _, _, _, step| {
+            if let Some(st) = step {
+                while next < inner.len() && inner[next] <= st.t1() {
+                    let zt = st.at(inner[next]);
+                    rows.push((inner[next], state(&zt), rhs.torques(&zt).0));
+                    next += 1;
+                }
+            }
+            Flow::Continue
+        })?;
+        h = end.h_next;
+        z = end.y;
+        last = rhs.torques(&z).0;
+        ends.push((b, last));
+    }
+    rows.push((c.t_final, state(&z), last));
+    Ok(Simulation { rows, ends })
+}
+
+impl SingularSolution {
+    /// The time histories of the singular extremal (rotated frame of (1.6)): rows at
+    /// `0, dt, 2dt, …`, at every switching instant, at the arc's entry and exit and at T;
+    /// on the arc the torque is the singular feedback `−A/B` at that instant, elsewhere
+    /// the bang value just after each switch (at T, that of the last arc).
+    pub fn rows(
+        &self,
+        arm: &Arm,
+        e: &Endpoints,
+        dt: f64,
+        tol: Tolerance,
+    ) -> Result<Vec<Row>, IntegrationError> {
+        let n = (self.control.t_final / dt).floor() as usize;
+        let times: Vec<f64> = (1..=n).map(|k| k as f64 * dt).collect();
+        simulate(arm, e, &self.control, &times, tol).map(|s| s.rows)
+    }
+
+    /// The control as data: bang arcs, and the singular arc's torque tabulated at `n + 1`
+    /// evenly spaced instants, `n` doubled (from 32) until integrating the state under the
+    /// linear interpolant of the table meets the target within `aim` (or `n = 8192`).
+    /// Returns the control and the end-point error it reaches.
+    pub fn tabulated(
+        &self,
+        arm: &Arm,
+        e: &Endpoints,
+        tol: Tolerance,
+        aim: f64,
+    ) -> Result<(Control, f64), IntegrationError> {
+        let c = &self.control;
+        let (te, tx) = (c.arc.t_entry, c.arc.t_exit);
+        let mut n = 32;
+        loop {
+            let times: Vec<f64> = (1..n)
+                .map(|k| te + (tx - te) * k as f64 / n as f64)
+                .collect();
+            let sim = simulate(arm, e, c, &times, tol)?;
+            let control = control_of(c, &sim);
+            let x = crate::integrate::end_state(arm, e.x0(), &control, tol)?;
+            let xf = e.x_target();
+            let err = (0..4).map(|i| (x[i] - xf[i]).abs()).fold(0.0, f64::max);
+            if err <= aim || n >= 8192 {
+                return Ok((control, err));
+            }
+            n *= 2;
+        }
+    }
+}
+
+/// The [`Control`] of `c`, its singular torque tabulated at the rows on the arc (and the
+/// torque reached at its exit).
+fn control_of(c: &SingularControl, sim: &Simulation) -> Control {
+    let (shape, p) = layout(c);
+    let d = shape.d;
+    let (te, tx) = (c.arc.t_entry, c.arc.t_exit);
+    let mut arcs = Vec::new();
+    for k in 0..2 {
+        let mut cuts: Vec<f64> = vec![0.0, c.t_final];
+        cuts.extend(c.switches[k].iter().copied());
+        if k == d {
+            cuts.extend([te, tx]);
+        }
+        cuts.sort_by(f64::total_cmp);
+        cuts.dedup();
+        for w in cuts.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let kind = match shape.torque(&p, 0.5 * (a + b))[k] {
+                Some(torque) => ArcKind::Bang { torque },
+                None => {
+                    // Where the other drive switches on the arc the singular torque
+                    // jumps: both values, the one before first.
+                    let end_at = |t: f64| sim.ends.iter().find(|e| e.0 == t).map(|e| e.1[d]);
+                    let mut samples: Vec<[f64; 2]> = Vec::new();
+                    for r in sim.rows.iter().filter(|r| r.0 >= a && r.0 < b) {
+                        if let Some(m) = end_at(r.0).filter(|_| r.0 > a) {
+                            samples.push([r.0, m]);
+                        }
+                        samples.push([r.0, r.2[d]]);
+                    }
+                    if let Some(m) = end_at(b) {
+                        samples.push([b, m]);
+                    }
+                    ArcKind::Singular { samples }
+                }
+            };
+            arcs.push(DriveArc {
+                drive: k + 1,
+                from: a,
+                to: b,
+                kind,
+            });
+        }
+    }
+    Control::new(c.limits, c.t_final, arcs)
 }
 
 /// Newton iterations of the shooting.

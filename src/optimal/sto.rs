@@ -18,9 +18,9 @@ use thiserror::Error;
 use super::certificate::{Certificate, PmpStatus, certify, normalized};
 use super::options::OptimumOptions;
 use super::singular::{SingularSolution, singular_extremal};
-use crate::control::Relay;
-use crate::integrate::verification_tol;
+use crate::control::{Control, Relay, Structure};
 use crate::integrate::{self, IntegrationError, Tolerance};
+use crate::integrate::{Sample, samples, verification_tol};
 use crate::model::{Arm, Endpoints, State};
 use crate::numerics::{backtrack, min_norm_solve};
 use crate::status::OptimumFailureKind;
@@ -92,6 +92,14 @@ impl Optimum {
         }
     }
 
+    /// The switching structure (from the bang signs and the singular arc; no integration).
+    pub fn structure(&self) -> Structure {
+        match &self.singular {
+            Some(s) => s.control.structure(),
+            None => Control::from_relay(&self.control).structure(),
+        }
+    }
+
     /// First sign of each drive.
     pub fn first_sign(&self) -> [i8; 2] {
         match &self.singular {
@@ -107,7 +115,48 @@ impl Optimum {
             None => self.control.switches(d),
         }
     }
+
+    /// The optimum as a [`Control`]: the relay's bang arcs, or for a singular optimum its
+    /// bang arcs and the singular torque tabulated densely enough that integrating the
+    /// state under its linear interpolant meets the target within [`TABLE_AIM`].
+    pub fn control_data(
+        &self,
+        arm: &Arm,
+        e: &Endpoints,
+        tol: Tolerance,
+    ) -> Result<Control, IntegrationError> {
+        match &self.singular {
+            Some(s) => s.tabulated(arm, e, tol, TABLE_AIM).map(|(c, _)| c),
+            None => Ok(Control::from_relay(&self.control)),
+        }
+    }
+
+    /// The time histories of the optimum (rotated frame of (1.6)): samples at
+    /// `0, dt, 2dt, …`, at every switching instant, singular arc entry and exit, and at T,
+    /// the torques just after each (on a singular arc the singular torque there; at T the
+    /// last arcs'). Relay optima are integrated at `tol`, singular ones (state and costate,
+    /// the singular torque as feedback) at the verification tolerance of `tol`.
+    pub fn samples(
+        &self,
+        arm: &Arm,
+        e: &Endpoints,
+        dt: f64,
+        tol: Tolerance,
+    ) -> Result<Vec<Sample>, IntegrationError> {
+        match &self.singular {
+            Some(s) => Ok(s
+                .rows(arm, e, dt, verification_tol(tol))?
+                .into_iter()
+                .map(|(t, x, m)| Sample { t, x, m })
+                .collect()),
+            None => samples(arm, e.x0(), &self.control, dt, tol),
+        }
+    }
 }
+
+/// How closely the tabulated singular torque of [`Optimum::control_data`] must reproduce
+/// the target (max over the state's components, by integration of its interpolant).
+pub const TABLE_AIM: f64 = 1e-7;
 
 /// Arc durations of both drives and the fixed first signs.
 #[derive(Debug, Clone, PartialEq)]
@@ -464,7 +513,8 @@ fn with_needle(u: &Relay, drive: usize, t: f64, w: f64) -> (Durations, usize) {
         .fold(t_final, f64::min);
     let w = w.min(0.5 * (hi - lo));
     let a = (t - 0.5 * w).clamp(lo, hi - w);
-    let b = a + w;
+    // `(hi − w) + w` can round past hi (= T): keep the needle inside its arc.
+    let b = (a + w).min(hi);
     sw[drive].push(a);
     sw[drive].push(b);
     sw[drive].sort_by(f64::total_cmp);
@@ -641,3 +691,32 @@ fn try_singular(arm: &Arm, e: &Endpoints, best: &mut Optimum, opts: &OptimumOpti
 
 /// Largest total number of switchings the search builds (beyond it, it stops).
 pub const MAX_SWITCHES: usize = 12;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_needle_at_the_end_stays_inside_t() {
+        // From an l = 0.2 sweep: the needle's end `(T − w) + w` rounded past T.
+        let t_final = 2.652_005_133_046_319_2;
+        let u = Relay::new(
+            [2.0, 1.0],
+            [1, 1],
+            [
+                vec![
+                    0.166_430_760_958_110_44,
+                    1.487_862_010_299_255_2,
+                    2.647_433_815_864,
+                ],
+                vec![],
+            ],
+            t_final,
+        )
+        .unwrap();
+        let (dur, index) = with_needle(&u, 0, 2.6519, 0.01);
+        let relay = dur.relay();
+        assert!(relay.switches(0).iter().all(|&s| s <= t_final));
+        assert!(index < dur.d[0].len());
+    }
+}

@@ -1,14 +1,18 @@
-//! A value over the grid of targets as a heatmap with a colour bar (T-maps, gaps), the
-//! branches of Φ0 on top, points without a value marked.
+//! Maps over the grid of targets: a value as a heatmap with a colour bar (T-maps, gap
+//! maps), or a class per cell with a legend (the map of optimal structures); the
+//! branches of Φ0 on top, the start, and points without a value, crossed out or dotted.
+
+use std::collections::BTreeMap;
 
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::axes::{Axis, Ticks, decimal_label, multiples, nice_step};
 use super::regions::{Swatch, draw_legend_items};
-use super::svg::{Canvas, Frame, Stroke};
+use super::svg::{Canvas, Chart, Frame, Stroke};
 use super::{Figure, err, font};
 use crate::boundary::Boundary;
+use crate::control::Structure;
 use crate::model::Scale;
 use crate::pipeline::MapSweep;
 use crate::sweep::{GridPoint, Lattice};
@@ -41,23 +45,102 @@ pub fn viridis(v: f64) -> RGBColor {
     RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
 }
 
-/// A heatmap over an `n × n` grid of targets.
+/// Twelve distinguishable colours for classes (Tableau 10 and two more), in order.
+pub const CLASS_COLOURS: [RGBColor; 12] = [
+    RGBColor(78, 121, 167),
+    RGBColor(242, 142, 43),
+    RGBColor(89, 161, 79),
+    RGBColor(225, 87, 89),
+    RGBColor(118, 183, 178),
+    RGBColor(237, 201, 72),
+    RGBColor(176, 122, 161),
+    RGBColor(255, 157, 167),
+    RGBColor(156, 117, 95),
+    RGBColor(186, 176, 172),
+    RGBColor(31, 119, 180),
+    RGBColor(140, 86, 75),
+];
+
+/// Colour of cells without a value.
+const NO_VALUE: RGBColor = RGBColor(150, 150, 150);
+
+/// Colour of the structures beyond the legend's first eleven.
+const OTHER: RGBColor = RGBColor(228, 228, 228);
+
+/// `1 point`, `12 points`.
+fn points(n: usize) -> String {
+    if n == 1 {
+        "1 point".into()
+    } else {
+        format!("{n} points")
+    }
+}
+
+/// How the cells are coloured.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Fill {
+    /// A value per cell on the viridis scale, with a colour bar.
+    Scale {
+        /// Values, row-major like [`crate::sweep::Sweep::points`]; `None`: grey.
+        values: Vec<Option<f64>>,
+        /// Label of the colour bar.
+        bar_label: String,
+    },
+    /// A class per cell, with a legend.
+    Classes {
+        /// Class index per cell, row-major; `None`: grey.
+        classes: Vec<Option<usize>>,
+        /// Each class's legend text and colour.
+        names: Vec<(String, RGBColor)>,
+    },
+}
+
+/// A map over an `n × n` grid of targets.
 #[derive(Debug, Clone)]
 pub struct Heatmap<'a> {
     /// The grid.
     pub lattice: Lattice,
-    /// Values, row-major like [`crate::sweep::Sweep::points`]; `None` where there is none.
-    pub values: Vec<Option<f64>>,
+    /// The cells' colours.
+    pub fill: Fill,
     /// Branches drawn on top.
     pub boundary: &'a Boundary,
     /// Title line.
     pub title: String,
-    /// Label of the colour bar.
-    pub bar_label: String,
-    /// Legend text for points without a value.
+    /// Legend text for grey cells (no value).
     pub missing_label: String,
+    /// Points crossed out (e.g. an optimum that is not certified), and their legend text.
+    pub crossed: (Vec<[f64; 2]>, String),
+    /// Points dotted (e.g. an optimum with a singular arc), and their legend text.
+    pub dotted: (Vec<[f64; 2]>, String),
     /// How the angle axes are ticked.
     pub ticks: Ticks,
+}
+
+fn title_of(ms: &MapSweep, what: &str) -> String {
+    let arm = ms.map.boundary.arm;
+    format!(
+        "{what}: l = {}, I1 = {:.4}, I2 = {:.4}, M1⁰/M2⁰ = {}",
+        arm.l(),
+        arm.i1(),
+        arm.i2(),
+        arm.m1_max()
+    )
+}
+
+/// Solved points (other than the start) whose optimum is missing or not certified.
+fn uncertified(ms: &MapSweep) -> Vec<[f64; 2]> {
+    ms.sweep
+        .points
+        .iter()
+        .filter(|p| p.t_three_switch().is_some_and(|t| t > 0.0))
+        .filter(|p| {
+            !p.optimal
+                .as_ref()
+                .and_then(|a| a.optimum.as_ref().ok())
+                .is_some_and(|o| o.certificate.status.is_certified())
+        })
+        .map(|p| p.phi)
+        .collect()
 }
 
 impl<'a> Heatmap<'a> {
@@ -69,20 +152,17 @@ impl<'a> Heatmap<'a> {
         bar_label: &str,
         missing_label: &str,
     ) -> Self {
-        let arm = ms.map.boundary.arm;
         Heatmap {
             lattice: ms.sweep.lattice,
-            values: ms.sweep.points.iter().map(value).collect(),
+            fill: Fill::Scale {
+                values: ms.sweep.points.iter().map(value).collect(),
+                bar_label: bar_label.into(),
+            },
             boundary: &ms.map.boundary,
-            title: format!(
-                "{what}: l = {}, I1 = {:.4}, I2 = {:.4}, M1⁰/M2⁰ = {}",
-                arm.l(),
-                arm.i1(),
-                arm.i2(),
-                arm.m1_max()
-            ),
-            bar_label: bar_label.into(),
+            title: title_of(ms, what),
             missing_label: missing_label.into(),
+            crossed: (Vec::new(), String::new()),
+            dotted: (Vec::new(), String::new()),
             ticks: Ticks::Pi,
         }
     }
@@ -104,63 +184,156 @@ impl<'a> Heatmap<'a> {
         )
     }
 
-    /// The gap map of an analysed grid: `T/T_opt − 1` of the three-switch control.
+    /// The T_opt-map of an analysed grid: T of the time-optimal control found.
+    pub fn t_opt(ms: &'a MapSweep, scale: Option<Scale>) -> Self {
+        let f = scale.map_or(1.0, |s| s.time);
+        let bar = if scale.is_some() {
+            "T_opt, s"
+        } else {
+            "T_opt (dimensionless)"
+        };
+        let mut m = Self::of(
+            ms,
+            |p| {
+                if p.t_three_switch() == Some(0.0) {
+                    return Some(0.0);
+                }
+                let o = p.optimal.as_ref()?.optimum.as_ref().ok()?;
+                Some(o.t_final * f)
+            },
+            "T of the time-optimal control found",
+            bar,
+            "no optimum",
+        );
+        m.crossed = (uncertified(ms), "optimum not certified".into());
+        m
+    }
+
+    /// The gap map of an analysed grid: `T/T_opt − 1` of the three-switch control, in %;
+    /// points whose optimum is not certified crossed out.
     pub fn gap(ms: &'a MapSweep) -> Self {
-        Self::of(
+        let mut m = Self::of(
             ms,
             |p| {
                 let t = p.t_three_switch()?;
                 if t == 0.0 {
                     return Some(0.0);
                 }
-                p.optimal.as_ref()?.gap(t)
+                p.optimal.as_ref()?.gap(t).map(|g| 100.0 * g)
             },
             "Gap of the three-switch control, T/T_opt − 1",
-            "T/T_opt − 1",
+            "T/T_opt − 1, %",
             "no optimum",
-        )
+        );
+        m.crossed = (uncertified(ms), "optimum not certified".into());
+        m
     }
+
+    /// The map of optimal structures of an analysed grid: each cell coloured by the
+    /// switching structure of its optimum (sign sequence of each drive, `s` a singular
+    /// arc), the legend listing the structures present, largest areas first (beyond
+    /// eleven, the rest share one colour); optima with a singular arc dotted, those not
+    /// certified crossed out.
+    pub fn structures(ms: &'a MapSweep) -> Self {
+        let structure = |p: &GridPoint| -> Option<Structure> {
+            if p.t_three_switch() == Some(0.0) {
+                return None;
+            }
+            Some(p.optimal.as_ref()?.optimum.as_ref().ok()?.structure())
+        };
+        let per_point: Vec<Option<Structure>> = ms.sweep.points.iter().map(structure).collect();
+        let mut counts: BTreeMap<&Structure, usize> = BTreeMap::new();
+        for s in per_point.iter().flatten() {
+            *counts.entry(s).or_default() += 1;
+        }
+        let mut order: Vec<(&Structure, usize)> = counts.into_iter().collect();
+        // Largest first; ties by the structure's order, so the result is deterministic.
+        order.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(b.0)));
+        let shown = if order.len() > CLASS_COLOURS.len() {
+            CLASS_COLOURS.len() - 1
+        } else {
+            order.len()
+        };
+        let colour = |k: usize| if k < shown { CLASS_COLOURS[k] } else { OTHER };
+        let index = |s: &Structure| {
+            order
+                .iter()
+                .position(|(o, _)| *o == s)
+                .map(|k| k.min(shown))
+        };
+        let classes: Vec<Option<usize>> = per_point
+            .iter()
+            .map(|s| s.as_ref().and_then(index))
+            .collect();
+        let mut names: Vec<(String, RGBColor)> = order[..shown]
+            .iter()
+            .enumerate()
+            .map(|(k, (s, n))| {
+                let three = if is_three_switch(s) {
+                    "  (a three-switch mode)"
+                } else {
+                    ""
+                };
+                (format!("{s}: {}{three}", points(*n)), colour(k))
+            })
+            .collect();
+        if order.len() > shown {
+            let rest: usize = order[shown..].iter().map(|(_, n)| n).sum();
+            names.push((
+                format!("{} other structures: {}", order.len() - shown, points(rest)),
+                OTHER,
+            ));
+        }
+        let dotted = ms
+            .sweep
+            .points
+            .iter()
+            .zip(&per_point)
+            .filter(|(_, s)| s.as_ref().is_some_and(Structure::has_singular_arc))
+            .map(|(p, _)| p.phi)
+            .collect();
+        Heatmap {
+            lattice: ms.sweep.lattice,
+            fill: Fill::Classes { classes, names },
+            boundary: &ms.map.boundary,
+            title: title_of(ms, "Structure of the time-optimal control"),
+            missing_label: "no optimum, or the start".into(),
+            crossed: (uncertified(ms), "optimum not certified".into()),
+            dotted: (dotted, "with a singular arc".into()),
+            ticks: Ticks::Pi,
+        }
+    }
+}
+
+/// True for the structure of a three-switch mode (3.1): bang-bang, one drive with one sign
+/// change, the other with two.
+pub fn is_three_switch(s: &Structure) -> bool {
+    let c = [s.sign_changes(0), s.sign_changes(1)];
+    !s.has_singular_arc() && (c == [1, 2] || c == [2, 1])
 }
 
 impl Figure for Heatmap<'_> {
     fn size(&self) -> (u32, u32) {
-        (1080, 1000)
+        match &self.fill {
+            Fill::Scale { .. } => (1080, 1000),
+            Fill::Classes { names, .. } => (1000, 1000 + 30 * names.len().div_ceil(2) as u32),
+        }
     }
     fn draw(&self, root: &Canvas) -> Result<(), String> {
         draw_heatmap(root, self)
     }
 }
 
-/// Draws the heatmap on `root`.
-pub fn draw_heatmap(root: &Canvas, fig: &Heatmap) -> Result<(), String> {
-    root.fill(&WHITE).map_err(err)?;
-    let (w, h) = root.dim_in_pixel();
-    let rest = super::titled(root, &fig.title, 50, 20.0)?;
-    let (body, legend) = rest.split_vertically(h - 50 - 50);
-    let (plot, bar) = body.split_horizontally(w - 150);
+/// The grid's chart on `plot`: angle axes over the lattice's box, no mesh.
+fn grid_chart<'a, 'b>(plot: &'a Canvas<'b>, fig: &Heatmap) -> Result<Chart<'a, 'b>, String> {
     let lat = fig.lattice;
-    let e = lat.extent;
-    let n = lat.n;
-    let s0 = lat.start;
-    let (xlo, xhi, ylo, yhi) = (s0[0] - e, s0[0] + e, s0[1] - e, s0[1] + e);
+    let (e, s0) = (lat.extent, lat.start);
     let (xr, yr) = (
-        Axis::angle(xlo, xhi, fig.ticks),
-        Axis::angle(ylo, yhi, fig.ticks),
+        Axis::angle(s0[0] - e, s0[0] + e, fig.ticks),
+        Axis::angle(s0[1] - e, s0[1] + e, fig.ticks),
     );
     let (xl, yl) = (xr.clone(), yr.clone());
-    let (lo, hi) = fig
-        .values
-        .iter()
-        .flatten()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
-            (a.min(v), b.max(v))
-        });
-    let (lo, hi) = if lo.is_finite() {
-        (lo, hi.max(lo + 1e-12))
-    } else {
-        (0.0, 1.0)
-    };
-    let mut chart = ChartBuilder::on(&plot)
+    let mut chart = ChartBuilder::on(plot)
         .margin(20)
         .x_label_area_size(50)
         .y_label_area_size(65)
@@ -177,30 +350,36 @@ pub fn draw_heatmap(root: &Canvas, fig: &Heatmap) -> Result<(), String> {
         .axis_desc_style(font(18.0))
         .draw()
         .map_err(err)?;
+    Ok(chart)
+}
+
+/// Cells coloured by `colour` (grey where `None`), clipped to the box.
+fn draw_cells(
+    chart: &mut Chart,
+    lat: &Lattice,
+    colour: impl Fn(usize) -> Option<RGBColor>,
+) -> Result<(), String> {
+    let (e, n, s0) = (lat.extent, lat.n, lat.start);
     let cell = if n > 1 {
         2.0 * e / (n - 1) as f64
     } else {
         2.0 * e
     };
-    let mut missing = Vec::new();
-    let mut cells = Vec::with_capacity(n * n);
-    for (k, v) in fig.values.iter().enumerate() {
+    let cells = (0..n * n).map(|k| {
         let [x, y] = lat.target(lat.node(k));
-        let x0 = (x - 0.5 * cell).max(xlo);
-        let x1 = (x + 0.5 * cell).min(xhi);
-        let y0 = (y - 0.5 * cell).max(ylo);
-        let y1 = (y + 0.5 * cell).min(yhi);
-        let colour = match v {
-            Some(v) => viridis((v - lo) / (hi - lo)),
-            None => {
-                missing.push((x, y));
-                RGBColor(200, 200, 200)
-            }
-        };
-        cells.push(Rectangle::new([(x0, y0), (x1, y1)], colour.filled()));
-    }
+        let x0 = (x - 0.5 * cell).max(s0[0] - e);
+        let x1 = (x + 0.5 * cell).min(s0[0] + e);
+        let y0 = (y - 0.5 * cell).max(s0[1] - e);
+        let y1 = (y + 0.5 * cell).min(s0[1] + e);
+        Rectangle::new([(x0, y0), (x1, y1)], colour(k).unwrap_or(NO_VALUE).filled())
+    });
     chart.draw_series(cells).map_err(err)?;
-    let frame = Frame::of(&chart);
+    Ok(())
+}
+
+/// Φ0 on top (white halo), the dots, the crosses, the start.
+fn draw_overlays(chart: &mut Chart, fig: &Heatmap) -> Result<(), String> {
+    let frame = Frame::of(chart);
     for br in &fig.boundary.branches {
         let pts: Vec<(f64, f64)> = br.points.iter().map(|p| (p.phi[0], p.phi[1])).collect();
         for stroke in [Stroke::solid(WHITE, 6.0), Stroke::solid(BLACK, 3.0)] {
@@ -212,9 +391,18 @@ pub fn draw_heatmap(root: &Canvas, fig: &Heatmap) -> Result<(), String> {
     }
     chart
         .draw_series(
-            missing
+            fig.dotted
+                .0
                 .iter()
-                .map(|&p| Cross::new(p, 5, RED.stroke_width(2))),
+                .map(|p| Circle::new((p[0], p[1]), 2, BLACK.filled())),
+        )
+        .map_err(err)?;
+    chart
+        .draw_series(
+            fig.crossed
+                .0
+                .iter()
+                .map(|p| Cross::new((p[0], p[1]), 5, RED.stroke_width(2))),
         )
         .map_err(err)?;
     let s = fig.boundary.start;
@@ -224,7 +412,11 @@ pub fn draw_heatmap(root: &Canvas, fig: &Heatmap) -> Result<(), String> {
             Circle::new((s[0], s[1]), 7, BLACK.stroke_width(2)),
         ])
         .map_err(err)?;
-    // Colour bar.
+    Ok(())
+}
+
+/// The colour bar of `[lo, hi]` with nice ticks, on `bar`.
+fn draw_bar(bar: &Canvas, (lo, hi): (f64, f64), label: &str) -> Result<(), String> {
     let (bw, bh) = bar.dim_in_pixel();
     let (top, bottom) = (40i32, bh as i32 - 70);
     let x0 = 20i32;
@@ -262,18 +454,88 @@ pub fn draw_heatmap(root: &Canvas, fig: &Heatmap) -> Result<(), String> {
         .map_err(err)?;
     }
     bar.draw(&Text::new(
-        fig.bar_label.clone(),
+        label.to_string(),
         (bw as i32 / 2 - 10, top - 22),
         font(16.0).pos(Pos::new(HPos::Center, VPos::Center)),
     ))
     .map_err(err)?;
+    Ok(())
+}
+
+/// The range of the values (a unit range when there are none).
+fn value_range(values: &[Option<f64>]) -> (f64, f64) {
+    let (lo, hi) = values
+        .iter()
+        .flatten()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    if lo.is_finite() {
+        (lo, hi.max(lo + 1e-12))
+    } else {
+        (0.0, 1.0)
+    }
+}
+
+/// Draws the map on `root`.
+pub fn draw_heatmap(root: &Canvas, fig: &Heatmap) -> Result<(), String> {
+    root.fill(&WHITE).map_err(err)?;
+    let (w, h) = root.dim_in_pixel();
+    let rest = super::titled(root, &fig.title, 50, 20.0)?;
     let mut items = vec![(Swatch::Line(BLACK, 3, false), "Φ₀(l)".to_string())];
-    if !missing.is_empty() {
+    match &fig.fill {
+        Fill::Scale { values, bar_label } => {
+            let (body, legend) = rest.split_vertically(h - 50 - 80);
+            let (plot, bar) = body.split_horizontally(w - 150);
+            let (lo, hi) = value_range(values);
+            let mut chart = grid_chart(&plot, fig)?;
+            draw_cells(&mut chart, &fig.lattice, |k| {
+                values[k].map(|v| viridis((v - lo) / (hi - lo)))
+            })?;
+            draw_overlays(&mut chart, fig)?;
+            draw_bar(&bar, (lo, hi), bar_label)?;
+            let missing = values.iter().filter(|v| v.is_none()).count();
+            push_marks(&mut items, fig, (missing > 0).then_some(missing));
+            draw_legend_items(&legend, &items, w).map_err(err)?;
+        }
+        Fill::Classes { classes, names } => {
+            let rows = names.len().div_ceil(2) as u32;
+            let (body, legend) = rest.split_vertically(h - 50 - 80 - 30 * rows);
+            let (plot, _) = body.split_horizontally(w - 40);
+            let mut chart = grid_chart(&plot, fig)?;
+            draw_cells(&mut chart, &fig.lattice, |k| classes[k].map(|c| names[c].1))?;
+            draw_overlays(&mut chart, fig)?;
+            let mut all: Vec<(Swatch, String)> = names
+                .iter()
+                .map(|(n, c)| (Swatch::Fill(*c), n.clone()))
+                .collect();
+            all.append(&mut items);
+            let missing = classes.iter().filter(|v| v.is_none()).count();
+            push_marks(&mut all, fig, (missing > 0).then_some(missing));
+            draw_legend_items(&legend, &all, w).map_err(err)?;
+        }
+    }
+    Ok(())
+}
+
+/// Legend entries of the grey cells, the dots and the crosses that are present.
+fn push_marks(items: &mut Vec<(Swatch, String)>, fig: &Heatmap, missing: Option<usize>) {
+    if let Some(n) = missing {
         items.push((
-            Swatch::Cross(RED),
-            format!("{} ({} points)", fig.missing_label, missing.len()),
+            Swatch::Fill(NO_VALUE),
+            format!("{} ({})", fig.missing_label, points(n)),
         ));
     }
-    draw_legend_items(&legend, &items, w).map_err(err)?;
-    Ok(())
+    if !fig.dotted.0.is_empty() {
+        items.push((
+            Swatch::Dot(BLACK),
+            format!("{} ({})", fig.dotted.1, points(fig.dotted.0.len())),
+        ));
+    }
+    if !fig.crossed.0.is_empty() {
+        items.push((
+            Swatch::Cross(RED),
+            format!("{} ({})", fig.crossed.1, points(fig.crossed.0.len())),
+        ));
+    }
 }

@@ -20,10 +20,10 @@ use thiserror::Error;
 
 pub use arm::{ArmFigure, Geometry, draw_arm, positions};
 pub use axes::Ticks;
-pub use heatmap::{Heatmap, draw_heatmap, viridis};
+pub use heatmap::{CLASS_COLOURS, Fill, Heatmap, draw_heatmap, is_three_switch, viridis};
 pub use regions::{Fig2, draw_fig2, region_colour, region_label};
 pub use svg::{Canvas, Curve, Frame, Stroke, Svg};
-pub use trajectory::{Fig3, Units, draw_fig3};
+pub use trajectory::{Band, Comparison, Fig3, Units, draw_fig3};
 
 /// DejaVu Sans, embedded.
 pub const FONT: &[u8] = include_bytes!("DejaVuSans.ttf");

@@ -229,6 +229,8 @@ pub(crate) enum Swatch {
     Fill(RGBColor),
     /// A cross marker.
     Cross(RGBColor),
+    /// A dot marker.
+    Dot(RGBColor),
 }
 
 /// Draws a legend entry's symbol with its left end at `(x, y)`, 42 px wide.
@@ -246,6 +248,7 @@ pub(crate) fn draw_swatch(area: &Canvas, swatch: Swatch, x: i32, y: i32) -> Resu
         }
         Swatch::Fill(c) => area.draw(&Rectangle::new([(x, y - 9), (x + 42, y + 9)], c.filled())),
         Swatch::Cross(c) => area.draw(&Cross::new((x + 21, y), 6, c.stroke_width(2))),
+        Swatch::Dot(c) => area.draw(&Circle::new((x + 21, y), 3, c.filled())),
     }
 }
 

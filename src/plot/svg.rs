@@ -448,6 +448,38 @@ impl Frame {
     }
 }
 
+impl Frame {
+    /// [`Frame::curve`] through points flagged `exact`: unflagged points are put on whole
+    /// pixels (so that horizontal and vertical runs between them stay crisp, as plotters
+    /// draws them), flagged ones keep sub-pixel precision.
+    pub fn curve_snapped(
+        &self,
+        pts: impl IntoIterator<Item = (f64, f64, bool)>,
+        stroke: Stroke,
+    ) -> Curve {
+        let mut d = String::new();
+        for (x, y, exact) in pts {
+            let (mut px, mut py) = self.pixel((x, y));
+            if !(px.is_finite() && py.is_finite()) {
+                continue;
+            }
+            if !exact {
+                (px, py) = (px.round(), py.round());
+            }
+            let _ = write!(
+                d,
+                "{}{px:.2},{py:.2}",
+                if d.is_empty() { "M" } else { " L" }
+            );
+        }
+        Curve {
+            d,
+            stroke,
+            clip: Some(self.plot),
+        }
+    }
+}
+
 /// A curve through pixel points (legend swatches and the like), not clipped.
 pub fn pixel_curve(pts: &[(f64, f64)], stroke: Stroke) -> Curve {
     let mut d = String::new();
