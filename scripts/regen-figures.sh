@@ -27,5 +27,11 @@ $B arm --optimal --l 0.5 --target 1,2 --out output/arm-optimal-l0.5.png
 $B arm --optimal --l 0.5 --target 1,-3 --out output/arm-optimal-singular.png
 $B sweep --optimal --l 0.2 --grid 61 --csv output/structure-l0.2.csv --out output/structure-l0.2.png --color-by structure --no-progress
 $B sweep --optimal --l 0.5 --grid 61 --csv output/structure-l0.5.csv --out output/structure-l0.5.png --color-by structure --no-progress
+# A study: the atlas of 12 arms (docs/study-atlas.toml).
+study_dir="$(mktemp -d)"
+$B study run docs/study-atlas.toml --out-dir "$study_dir" --no-progress
+$B study merge "$study_dir"
+cp "$study_dir/atlas.png" output/atlas.png
+rm -rf "$study_dir"
 rm_csv  # the CSV files are not committed (see .gitignore); the figures are
 ls -l output/

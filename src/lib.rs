@@ -24,7 +24,8 @@
 //! ((3.1), (3.3), regions), [`three_switch`] (system (3.2) and the seeding strategy),
 //! [`boundary`] (Φ0(l), section 3.1), [`region`] (polygons, classification), [`sweep`]
 //! (lattice, continuation tree, grid), [`optimal`] (certificate, optimum, singular arcs),
-//! [`pipeline`], [`plot`], [`io`], [`status`] (typed statuses), and, with the default
+//! [`pipeline`], [`plot`], [`io`], [`study`] (parameter studies in shards), [`status`]
+//! (typed statuses), and, with the default
 //! feature `cli`, the command line.
 //!
 //! ```
@@ -54,6 +55,7 @@ pub mod plot;
 pub mod progress;
 pub mod region;
 pub mod status;
+pub mod study;
 pub mod sweep;
 pub mod three_switch;
 

@@ -113,6 +113,39 @@ fn tmap_small_grid() {
     check("tmap", &Heatmap::tmap(&ms, None));
 }
 
+#[test]
+fn atlas_of_four_arms() {
+    // The atlas as `study merge` draws it: l = 0, 0.5 and M1⁰/M2⁰ = 1, 2; a failed job.
+    let mut panels = Vec::new();
+    for (l, m) in [(0.0, 1.0), (0.5, 2.0), (0.5, 1.0)] {
+        let arm = regionmap::model::Arm::new(1.0 / 3.0, 1.0 / 3.0, l, m).unwrap();
+        let problem = Problem::builder().arm(arm).build().unwrap();
+        panels.push(plot::AtlasPanel {
+            label: format!("l = {l}, M1⁰/M2⁰ = {m}"),
+            map: Some(problem.region_map().unwrap()),
+            failed: if l > 0.0 {
+                vec![[1.0, -2.0], [-3.0, 4.0]]
+            } else {
+                vec![]
+            },
+            note: None,
+        });
+    }
+    panels.push(plot::AtlasPanel {
+        label: "a job that failed".into(),
+        map: None,
+        failed: vec![],
+        note: Some("the branches do not divide the box into four sectors".into()),
+    });
+    check(
+        "atlas",
+        &plot::Atlas {
+            title: "Regions of the three-switch modes over 4 arms".into(),
+            panels,
+        },
+    );
+}
+
 /// The singular case of the README: l = 0.5, target (1, −3), analysed.
 fn singular_case() -> (Problem, TargetAnswer) {
     let arm = regionmap::model::Arm::paper().with_l(0.5).unwrap();

@@ -11,6 +11,7 @@ mod files;
 mod map;
 mod progress;
 mod solve;
+mod study;
 mod sweep;
 pub mod text;
 mod trajectory;
@@ -23,6 +24,7 @@ pub use arm::ArmArgs;
 pub use boundary::BoundaryArgs;
 pub use map::MapArgs;
 pub use solve::SolveArgs;
+pub use study::StudyArgs;
 pub use sweep::SweepArgs;
 pub use trajectory::TrajectoryArgs;
 
@@ -92,6 +94,14 @@ pub enum Command {
     /// --optimal, of the time-optimal one), with the gripper's path; the view is cropped
     /// to what the motion reaches.
     Arm(ArmArgs),
+    /// Parameter studies: one map per arm over many arms, sharded (by hand or as a Slurm
+    /// array), merged into a summary and an atlas.
+    ///
+    /// `study run STUDY.toml --out-dir DIR [--shard K/N]` runs the jobs (all, or one
+    /// shard); `study merge DIR` checks that all are complete and writes summary.csv, the
+    /// atlas and manifest.json. Every CSV and figure is byte-identical however the jobs
+    /// were split.
+    Study(StudyArgs),
 }
 
 /// A command-line error: message and exit status.
@@ -175,6 +185,7 @@ pub fn run(cli: Cli) -> Result<u8, CliError> {
         Some(Command::Sweep(a)) => sweep::run(a),
         Some(Command::Trajectory(a)) => trajectory::run(a),
         Some(Command::Arm(a)) => arm::run(a),
+        Some(Command::Study(a)) => study::run(a),
         None => map::run(&cli.map),
     }
 }

@@ -1,6 +1,5 @@
 //! SI params files (TOML): the keys, their meaning and their rules.
 
-use std::fs;
 use std::path::{Path, PathBuf};
 
 use thiserror::Error;
@@ -148,7 +147,7 @@ pub fn parse_params(text: &str, path: &Path) -> Result<SiArm, ParamsError> {
 
 /// Reads and parses a params file.
 pub fn read_params(path: &Path) -> Result<SiArm, ParamsError> {
-    let text = fs::read_to_string(path).map_err(|source| ParamsError::Read {
+    let text = super::read_small_text(path).map_err(|source| ParamsError::Read {
         path: path.to_owned(),
         source,
     })?;

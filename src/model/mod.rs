@@ -223,7 +223,7 @@ impl Default for Arm {
 }
 
 /// Physical (SI) parameters of an arm, the keys of a params file.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SiArm {
     /// L1, distance between the hinge axes O1 O2, m.
     pub link1_length: f64,

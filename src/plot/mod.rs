@@ -5,6 +5,7 @@
 //! needed. Sizes and colours are fixed, so the same inputs give the same bytes.
 
 mod arm;
+mod atlas;
 pub mod axes;
 mod heatmap;
 pub mod models;
@@ -19,6 +20,7 @@ use plotters::prelude::*;
 use thiserror::Error;
 
 pub use arm::{ArmFigure, Geometry, draw_arm, positions};
+pub use atlas::{Atlas, AtlasPanel, draw_atlas};
 pub use axes::Ticks;
 pub use heatmap::{CLASS_COLOURS, Fill, Heatmap, draw_heatmap, is_three_switch, viridis};
 pub use regions::{Fig2, draw_fig2, region_colour, region_label};

@@ -4,7 +4,7 @@
 use plotters::prelude::*;
 
 use super::axes::{Axis, Ticks};
-use super::svg::{Canvas, Frame, Stroke, pixel_curve};
+use super::svg::{Canvas, Chart, Frame, Stroke, pixel_curve};
 use super::{Figure, err, font};
 
 /// An error of drawing on a [`Canvas`].
@@ -40,7 +40,8 @@ pub fn region_label(r: Region) -> String {
     }
 }
 
-fn region_meaning(r: Region) -> String {
+/// What a region's modes do, for a legend.
+pub(crate) fn region_meaning(r: Region) -> String {
     let sign = |a: u8| if a == 0 { '+' } else { '−' };
     match r {
         Region::Phi1 { alpha } => format!("M1 switches once (first {}M1⁰), M2 twice", sign(alpha)),
@@ -137,21 +138,7 @@ pub fn draw_fig2(root: &Canvas, fig: &Fig2) -> Result<(), String> {
         .bold_line_style(RGBColor(200, 200, 200))
         .draw()
         .map_err(err)?;
-    let clip = |p: [f64; 2]| {
-        (
-            p[0].clamp(s0[0] - e, s0[0] + e),
-            p[1].clamp(s0[1] - e, s0[1] + e),
-        )
-    };
-    for poly in &fig.map.polygons {
-        let pts: Vec<(f64, f64)> = poly.vertices.iter().map(|&p| clip(p)).collect();
-        chart
-            .draw_series(std::iter::once(Polygon::new(
-                pts,
-                region_colour(poly.region).filled(),
-            )))
-            .map_err(err)?;
-    }
+    fill_regions(&mut chart, fig.map)?;
     let mut failed = 0usize;
     if let Some(sweep) = fig.sweep {
         let bad: Vec<(f64, f64)> = sweep
@@ -217,6 +204,27 @@ pub fn draw_fig2(root: &Canvas, fig: &Fig2) -> Result<(), String> {
         ))
         .map_err(err)?;
     draw_legend(&bottom, fig, failed, w).map_err(err)?;
+    Ok(())
+}
+
+/// Fills the regions of `map` with their colours, clipped to its box.
+pub(crate) fn fill_regions(chart: &mut Chart, map: &RegionMap) -> Result<(), String> {
+    let (e, s0) = (map.boundary.extent, map.boundary.start);
+    let clip = |p: [f64; 2]| {
+        (
+            p[0].clamp(s0[0] - e, s0[0] + e),
+            p[1].clamp(s0[1] - e, s0[1] + e),
+        )
+    };
+    for poly in &map.polygons {
+        let pts: Vec<(f64, f64)> = poly.vertices.iter().map(|&p| clip(p)).collect();
+        chart
+            .draw_series(std::iter::once(Polygon::new(
+                pts,
+                region_colour(poly.region).filled(),
+            )))
+            .map_err(err)?;
+    }
     Ok(())
 }
 
