@@ -36,7 +36,7 @@ pub(crate) fn in_range(
     if v.is_finite() && v >= lo && v <= hi {
         Ok(())
     } else {
-        Err(OptionError::new(param, v, rule))
+        Err(OptionError::new(param, format!("{v:?}"), rule))
     }
 }
 

@@ -31,14 +31,16 @@ use crate::three_switch::{Answer, SolverOptions};
 /// Options of a problem, validated when the problem is built.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Options {
-    /// Integration tolerance, relative and absolute (1e-14 to 1e-6).
+    /// Integration tolerance, relative and absolute (1e-14 to 1e-9: a solution must
+    /// re-simulate to 1e-10 at a 100× tighter tolerance, which a looser one cannot confirm).
     pub tol: f64,
-    /// Iteration limit of one Levenberg–Marquardt run (0 to 10000; 0 disables solving).
+    /// Iteration limit of one Levenberg–Marquardt run (0 to 1000; 0 disables solving).
     pub max_iter: usize,
     /// Points per axis of the grid (2 to 2001): the map's grid, and the lattice along
     /// which one target is continued from the start.
     pub grid: usize,
-    /// Half-width E of the box `start + [−E, E]²` (finite, positive; default 2π).
+    /// Half-width E of the box `start + [−E, E]²` (positive, at most [`EXTENT_MAX`] = 4π;
+    /// default 2π).
     pub extent: f64,
 }
 
@@ -60,26 +62,32 @@ impl Options {
             "tol",
             self.tol,
             1e-14,
-            1e-6,
-            "must be between 1e-14 and 1e-6",
+            1e-9,
+            "must be between 1e-14 and 1e-9 (a solution must re-simulate to 1e-10 at a 100× tighter tolerance)",
         )?;
         count_in_range(
             "max_iter",
             self.max_iter,
             0,
-            10_000,
-            "must be between 0 and 10000",
+            1000,
+            "must be between 0 and 1000",
         )?;
         count_in_range("grid", self.grid, 2, 2001, "must be between 2 and 2001")?;
         in_range(
             "extent",
             self.extent,
             f64::MIN_POSITIVE,
-            f64::MAX,
-            "must be finite and positive",
+            EXTENT_MAX,
+            "must be positive and at most 4π = 12.566370614359172 (two turns of each joint)",
         )
     }
 }
+
+/// The largest half-width of the box of target angles: two turns of each joint.
+pub const EXTENT_MAX: f64 = 4.0 * std::f64::consts::PI;
+
+/// The largest |angle| of a start, rad (absolute angles keep 1e-12 rad of precision).
+pub const START_MAX: f64 = 1e4;
 
 /// Why a problem cannot be built or a question not answered.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -190,7 +198,7 @@ impl ProblemBuilder {
             (None, Some(arm)) => (arm, None),
             (None, None) => (Arm::paper(), None),
         };
-        finite("start", self.start)?;
+        start_in_range(self.start)?;
         self.options.validate()?;
         Ok(Problem {
             arm,
@@ -208,6 +216,36 @@ fn finite(what: &'static str, value: [f64; 2]) -> Result<(), ProblemError> {
     } else {
         Err(ProblemError::NonFinite { what, value })
     }
+}
+
+/// A start within ±[`START_MAX`] rad.
+fn start_in_range(start: [f64; 2]) -> Result<(), ProblemError> {
+    finite("start", start)?;
+    for v in start {
+        in_range(
+            "start",
+            v,
+            -START_MAX,
+            START_MAX,
+            "each angle must be within ±1e4 rad",
+        )?;
+    }
+    Ok(())
+}
+
+/// A target within [`EXTENT_MAX`] of the start in each angle.
+fn target_in_range(start: [f64; 2], target: [f64; 2]) -> Result<(), ProblemError> {
+    finite("target", target)?;
+    for (s, t) in start.iter().zip(target) {
+        in_range(
+            "target",
+            t,
+            s - EXTENT_MAX,
+            s + EXTENT_MAX,
+            "each angle must be within 4π = 12.566370614359172 rad of the start",
+        )?;
+    }
+    Ok(())
 }
 
 /// A validated problem: the arm, the start and the options.
@@ -491,7 +529,7 @@ impl Problem {
     /// is checked for returning branches; in the rare case one may return, the replay is
     /// done again on the problem's map.
     fn replayed(&self, target: [f64; 2], optimal: bool) -> Result<TargetAnswer, ProblemError> {
-        finite("target", target)?;
+        target_in_range(self.start, target)?;
         match self.local_boundary(target) {
             None => self.replay_on(&self.region_map()?, target, optimal),
             Some((b, outer)) => {

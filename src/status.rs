@@ -74,6 +74,8 @@ named_enum! {
         IntegrationFailed = "integration_failed",
         /// Re-simulation at a tighter tolerance does not confirm the solution.
         VerificationFailed = "verification_failed",
+        /// The target's work budget (integrator steps) ran out: a hopeless search ended.
+        BudgetExhausted = "budget_exhausted",
     }
 }
 
@@ -96,6 +98,8 @@ named_enum! {
         IntegrationFailed = "integration_failed",
         /// See [`SolveStatus::VerificationFailed`].
         VerificationFailed = "verification_failed",
+        /// See [`SolveStatus::BudgetExhausted`].
+        BudgetExhausted = "budget_exhausted",
     }
 }
 
@@ -107,6 +111,7 @@ impl From<SolveStatus> for PointStatus {
             SolveStatus::MaxIterations => PointStatus::MaxIterations,
             SolveStatus::IntegrationFailed => PointStatus::IntegrationFailed,
             SolveStatus::VerificationFailed => PointStatus::VerificationFailed,
+            SolveStatus::BudgetExhausted => PointStatus::BudgetExhausted,
         }
     }
 }
@@ -139,6 +144,8 @@ named_enum! {
         IntegrationFailed = "integration_failed",
         /// The end conditions could not be restored from the starting control.
         Restoration = "restoration_failed",
+        /// The target's work budget ran out.
+        BudgetExhausted = "budget_exhausted",
     }
 }
 

@@ -13,6 +13,7 @@ use crate::pipeline::{Options, Problem};
 pub struct ModelArgs {
     /// l = O2C / L1 (dimensionless).
     #[arg(
+        value_parser = number::<f64>,
         long,
         default_value_t = 0.2,
         conflicts_with = "params",
@@ -20,13 +21,14 @@ pub struct ModelArgs {
     )]
     pub l: f64,
     /// I1, inertia of link 1 about O1 over m·L1².
-    #[arg(long, default_value_t = 1.0 / 3.0, conflicts_with = "params", allow_hyphen_values = true)]
+    #[arg(value_parser = number::<f64>, long, default_value_t = 1.0 / 3.0, conflicts_with = "params", allow_hyphen_values = true)]
     pub i1: f64,
     /// I2, inertia of link 2 about O2 over m·L1².
-    #[arg(long, default_value_t = 1.0 / 3.0, conflicts_with = "params", allow_hyphen_values = true)]
+    #[arg(value_parser = number::<f64>, long, default_value_t = 1.0 / 3.0, conflicts_with = "params", allow_hyphen_values = true)]
     pub i2: f64,
     /// M1⁰ / M2⁰, shoulder torque limit over elbow torque limit.
     #[arg(
+        value_parser = number::<f64>,
         long = "m1-max",
         default_value_t = 2.0,
         conflicts_with = "params",
@@ -41,8 +43,8 @@ pub struct ModelArgs {
     /// Start configuration φ1⁰,φ2⁰ in radians (at rest); the box is centred on it.
     #[arg(long, value_name = "PHI1,PHI2", default_value = "0,0", value_parser = parse_pair, allow_hyphen_values = true)]
     pub from: [f64; 2],
-    /// Integration tolerance (relative and absolute), 1e-14 to 1e-6.
-    #[arg(long, default_value = "1e-12", allow_hyphen_values = true)]
+    /// Integration tolerance (relative and absolute), 1e-14 to 1e-9.
+    #[arg(value_parser = number::<f64>, long, default_value = "1e-12", allow_hyphen_values = true)]
     pub tol: f64,
 }
 
@@ -51,10 +53,10 @@ pub struct ModelArgs {
 #[derive(Debug, Args, Clone)]
 pub struct GridArgs {
     /// Points per axis of the grid over the box (2 to 2001).
-    #[arg(long, default_value_t = 101)]
+    #[arg(value_parser = number::<usize>, long, default_value_t = 101)]
     pub grid: usize,
-    /// Half-width E of the box start + [−E, E]² of target angles, rad.
-    #[arg(long, default_value_t = 2.0 * std::f64::consts::PI, allow_hyphen_values = true)]
+    /// Half-width E of the box start + [−E, E]² of target angles, rad (at most 4π).
+    #[arg(value_parser = number::<f64>, long, default_value_t = 2.0 * std::f64::consts::PI, allow_hyphen_values = true)]
     pub extent: f64,
 }
 
@@ -90,10 +92,10 @@ impl From<TicksArg> for crate::plot::Ticks {
 pub struct FigureArgs {
     /// Width of the figure in pixels (points for a PDF), 100 to 10000; the height follows
     /// the figure's aspect unless --height is given too.
-    #[arg(long, value_name = "PX")]
+    #[arg(value_parser = number::<u32>, long, value_name = "PX")]
     pub width: Option<u32>,
     /// Height of the figure in pixels (points for a PDF), 100 to 10000.
-    #[arg(long, value_name = "PX")]
+    #[arg(value_parser = number::<u32>, long, value_name = "PX")]
     pub height: Option<u32>,
 }
 
@@ -119,6 +121,16 @@ impl FigureArgs {
             .map_err(|o| CliError::usage(format!("--{} = {}: {}", o.param, o.value, o.rule)))?;
         Ok(size)
     }
+}
+
+/// Parses a number, ignoring spaces around it (as `--target` and `--from` do).
+pub fn number<T: std::str::FromStr>(s: &str) -> Result<T, String>
+where
+    T::Err: std::fmt::Display,
+{
+    s.trim()
+        .parse::<T>()
+        .map_err(|e| format!("`{s}` is not a valid number: {e}"))
 }
 
 /// Parses `a,b` into two finite numbers.
@@ -147,9 +159,38 @@ pub fn positive(flag: &str, value: f64) -> Result<(), CliError> {
         Ok(())
     } else {
         Err(CliError::usage(format!(
-            "{flag} = {value}: must be finite and positive"
+            "{flag} = {value:?}: must be finite and positive"
         )))
     }
+}
+
+/// The integrator steps one single-target command may take (`solve`, `trajectory`,
+/// `arm`): about 15 s of work on the machine CI uses.
+pub const COMMAND_BUDGET: u64 = 60_000_000;
+
+/// The answer for `target` (analysed with `optimal`) within [`COMMAND_BUDGET`] (exit
+/// status 1 when it runs out).
+pub fn answer(
+    p: &Problem,
+    target: [f64; 2],
+    optimal: bool,
+) -> Result<crate::pipeline::TargetAnswer, CliError> {
+    crate::integrate::set_process_budget(COMMAND_BUDGET);
+    let t = if optimal {
+        p.solve_optimal(target)
+    } else {
+        p.solve(target)
+    }
+    .map_err(library_error)?;
+    if crate::integrate::process_budget_exhausted() {
+        return Err(CliError::failed(format!(
+            "budget_exhausted: target ({}, {}): the command's work budget ({COMMAND_BUDGET} \
+             integrator steps) ran out before the chain of lattice nodes to the target was \
+             solved; this arm is near the limits of the parameter ranges (README, \"Limits\")",
+            target[0], target[1]
+        )));
+    }
+    Ok(t)
 }
 
 /// The answer for `target` (analysed with `optimal`), which must have a solution (exit
@@ -159,12 +200,7 @@ pub fn solved(
     target: [f64; 2],
     optimal: bool,
 ) -> Result<crate::pipeline::TargetAnswer, CliError> {
-    let t = if optimal {
-        p.solve_optimal(target)
-    } else {
-        p.solve(target)
-    }
-    .map_err(library_error)?;
+    let t = answer(p, target, optimal)?;
     if t.answer.best().is_none() {
         return Err(CliError::failed(format!(
             "no three-switch mode converged for target ({}, {}); `regionmap solve` lists the reasons",

@@ -5,8 +5,8 @@ use std::path::PathBuf;
 use clap::Args;
 
 use super::CliError;
-use super::args::{GridArgs, ModelArgs, problem};
-use super::files::{check_output, write};
+use super::args::{GridArgs, ModelArgs, number, problem};
+use super::files::Outputs;
 use super::progress::Bars;
 use crate::boundary::BranchEnd;
 use crate::io;
@@ -19,8 +19,8 @@ pub struct BoundaryArgs {
     /// "CSV columns"); with --params also t_fixed_s, t_solved_s, T_s.
     #[arg(long, value_name = "FILE")]
     pub csv: PathBuf,
-    /// Half-width E of the box start + [−E, E]², rad.
-    #[arg(long, default_value_t = 2.0 * std::f64::consts::PI, allow_hyphen_values = true)]
+    /// Half-width E of the box start + [−E, E]², rad (at most 4π).
+    #[arg(value_parser = number::<f64>, long, default_value_t = 2.0 * std::f64::consts::PI, allow_hyphen_values = true)]
     pub extent: f64,
     /// No progress spinner (it is also hidden when stderr is not a terminal).
     #[arg(long)]
@@ -37,12 +37,14 @@ pub fn run(a: &BoundaryArgs) -> Result<u8, CliError> {
         ..GridArgs::default()
     };
     let p = problem(&a.model, &grid, 60)?;
-    check_output("--csv", &a.csv)?;
+    let mut outputs = Outputs::new();
+    outputs.plan("--csv", &a.csv)?;
     let bars = Bars::new(a.no_progress);
     bars.phase(Phase::Boundary, None);
     let b = p.boundary();
     bars.done();
-    write("--csv", &a.csv, &io::boundary_csv(&b, p.scale()))?;
+    outputs.stage_bytes("--csv", &io::boundary_csv(&b, p.scale()))?;
+    outputs.commit()?;
     for br in &b.branches {
         let end = match &br.end {
             BranchEnd::Edge => "reaches the edge".to_string(),

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::Args;
 
 use super::args::{AngleFigureArgs, GridArgs, ModelArgs, problem};
-use super::files::{beside, check_output, figure_output, render_error, write, write_grid};
+use super::files::{Outputs, beside, render_error};
 use super::progress::Bars;
 use super::text::summary;
 use super::{CliError, library_error};
@@ -44,7 +44,8 @@ pub struct MapArgs {
 pub fn run(a: &MapArgs) -> Result<u8, CliError> {
     let clock = std::time::Instant::now();
     let out = a.out.clone().expect("required by clap");
-    let format = figure_output("--out", &out, false)?;
+    let mut outputs = Outputs::new();
+    let format = outputs.plan_figure("--out", &out, false)?;
     let size = a.figure.size.size()?;
     let p = problem(&a.model, &a.grid, 60)?;
     let csv_path = a.csv.clone().unwrap_or_else(|| beside(&out, ".csv"));
@@ -52,8 +53,8 @@ pub fn run(a: &MapArgs) -> Result<u8, CliError> {
         .boundary_csv
         .clone()
         .unwrap_or_else(|| beside(&out, "-boundary.csv"));
-    check_output("--csv", &csv_path)?;
-    check_output("--boundary-csv", &bcsv_path)?;
+    outputs.plan("--csv", &csv_path)?;
+    outputs.plan("--boundary-csv", &bcsv_path)?;
     let bars = Bars::new(a.no_progress);
     bars.phase(Phase::Boundary, None);
     let (map, linear) = p.region_maps().map_err(library_error)?;
@@ -66,13 +67,13 @@ pub fn run(a: &MapArgs) -> Result<u8, CliError> {
         ticks: a.figure.ticks.into(),
     };
     let bytes = plot::render_sized(&fig, format, size).map_err(render_error)?;
-    write_grid("--csv", &csv_path, &ms.sweep, p.scale())?;
-    write(
+    outputs.stage_bytes("--out", &bytes)?;
+    outputs.stage("--csv", |w| io::write_grid_csv(&ms.sweep, p.scale(), w))?;
+    outputs.stage_bytes(
         "--boundary-csv",
-        &bcsv_path,
         &io::boundary_csv(&ms.map.boundary, p.scale()),
     )?;
-    write("--out", &out, &bytes)?;
+    outputs.commit()?;
     eprintln!("{}", summary(&ms.sweep));
     for br in &ms.map.boundary.branches {
         if let BranchEnd::Failed { reason, .. } = &br.end {

@@ -153,7 +153,7 @@ pub fn flag_of(param: &str) -> &str {
 pub fn library_error(e: ProblemError) -> CliError {
     match e {
         ProblemError::Model(ModelError::Invalid { param, value, rule }) => {
-            CliError::usage(format!("{} = {value}: {rule}", flag_of(param)))
+            CliError::usage(format!("{} = {value:?}: {rule}", flag_of(param)))
         }
         ProblemError::Model(ModelError::MassMatrix { lhs, rhs, .. }) => CliError::usage(format!(
             "--i1, --i2, --l: the mass matrix must be positive definite for every angle, which needs \
@@ -193,6 +193,7 @@ pub fn run(cli: Cli) -> Result<u8, CliError> {
 /// Entry point of the binary: parses `std::env::args`, runs, prints errors. Without
 /// arguments it prints the help on stderr and exits with status 2.
 pub fn main() -> ExitCode {
+    files::install_signal_cleanup();
     if std::env::args_os().len() <= 1 {
         let mut cmd = <Cli as clap::CommandFactory>::command();
         eprintln!("{}", cmd.render_help());

@@ -2,15 +2,15 @@
 
 use clap::Args;
 
-use super::args::{GridArgs, ModelArgs, parse_pair, problem};
+use super::args::{GridArgs, ModelArgs, answer, number, parse_pair, problem};
 use super::text::{describe, describe_analysis};
-use super::{CliError, EXIT_NO_SOLUTION, library_error};
+use super::{CliError, EXIT_NO_SOLUTION};
 use crate::io;
 
 /// `regionmap solve`.
 #[derive(Debug, Args)]
 pub struct SolveArgs {
-    /// Target configuration φ1ᵀ,φ2ᵀ in radians (at rest).
+    /// Target configuration φ1ᵀ,φ2ᵀ in radians (at rest), within 4π of the start.
     #[arg(long, value_name = "PHI1,PHI2", value_parser = parse_pair, allow_hyphen_values = true)]
     pub target: [f64; 2],
     /// The arm and the start.
@@ -19,8 +19,8 @@ pub struct SolveArgs {
     /// The lattice the target is continued along (that of the map with these options).
     #[command(flatten)]
     pub grid: GridArgs,
-    /// Iteration limit of each Levenberg–Marquardt run (0 disables solving).
-    #[arg(long, default_value_t = 60)]
+    /// Iteration limit of each Levenberg–Marquardt run, 0 to 1000 (0 disables solving).
+    #[arg(value_parser = number::<usize>, long, default_value_t = 60)]
     pub max_iter: usize,
     /// Also certify the answer with the maximum principle and search a faster control
     /// (any number of switchings, singular arcs) locally from it and from its lattice
@@ -35,12 +35,13 @@ pub struct SolveArgs {
 /// Runs `solve`.
 pub fn run(a: &SolveArgs) -> Result<u8, CliError> {
     let p = problem(&a.model, &a.grid, a.max_iter)?;
-    let t = if a.optimal {
-        p.solve_optimal(a.target)
-    } else {
-        p.solve(a.target)
+    if a.max_iter > 1000 {
+        return Err(CliError::usage(format!(
+            "--max-iter = {}: must be at most 1000",
+            a.max_iter
+        )));
     }
-    .map_err(library_error)?;
+    let t = answer(&p, a.target, a.optimal)?;
     if a.json {
         let v = io::answer_json(&p, &t);
         println!("{}", serde_json::to_string_pretty(&v).expect("JSON"));

@@ -5,10 +5,11 @@ use std::path::PathBuf;
 use clap::Args;
 
 use super::args::{AngleFigureArgs, GridArgs, ModelArgs, problem};
-use super::files::{check_output, figure_output, render_error, write, write_grid};
+use super::files::{Outputs, render_error};
 use super::progress::Bars;
 use super::text::{optimal_summary, summary};
 use super::{CliError, library_error};
+use crate::io;
 use crate::plot::{self, Heatmap};
 
 /// What a sweep's map shows.
@@ -65,9 +66,10 @@ pub struct SweepArgs {
 pub fn run(a: &SweepArgs) -> Result<u8, CliError> {
     let clock = std::time::Instant::now();
     let p = problem(&a.model, &a.grid, 60)?;
-    check_output("--csv", &a.csv)?;
+    let mut outputs = Outputs::new();
+    outputs.plan("--csv", &a.csv)?;
     let format = match &a.out {
-        Some(out) => Some(figure_output("--out", out, false)?),
+        Some(out) => Some(outputs.plan_figure("--out", out, false)?),
         None => None,
     };
     let size = a.figure.size.size()?;
@@ -96,7 +98,7 @@ pub fn run(a: &SweepArgs) -> Result<u8, CliError> {
         p.sweep(&bars)
     }
     .map_err(library_error)?;
-    if let (Some(out), Some(format)) = (&a.out, format) {
+    if let Some(format) = format {
         let mut fig = match color_by {
             ColorBy::T => Heatmap::tmap(&ms, p.scale()),
             ColorBy::Gap => Heatmap::gap(&ms),
@@ -105,17 +107,18 @@ pub fn run(a: &SweepArgs) -> Result<u8, CliError> {
         };
         fig.ticks = a.figure.ticks.into();
         let bytes = plot::render_sized(&fig, format, size).map_err(render_error)?;
-        write("--out", out, &bytes)?;
-        eprintln!("wrote {}", out.display());
+        outputs.stage_bytes("--out", &bytes)?;
     }
-    write_grid("--csv", &a.csv, &ms.sweep, p.scale())?;
+    outputs.stage("--csv", |w| io::write_grid_csv(&ms.sweep, p.scale(), w))?;
+    let written = outputs.commit()?;
     eprintln!("{}", summary(&ms.sweep));
     if a.optimal {
         eprintln!("{}", optimal_summary(&ms.sweep));
     }
+    let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
     eprintln!(
         "wrote {} (wall time {:.2} s)",
-        a.csv.display(),
+        names.join(", "),
         clock.elapsed().as_secs_f64()
     );
     Ok(0)

@@ -5,9 +5,9 @@ use std::path::PathBuf;
 use clap::Args;
 
 use super::args::{
-    FigureArgs, GridArgs, ModelArgs, optimal_t, parse_pair, positive, problem, solved,
+    FigureArgs, GridArgs, ModelArgs, number, optimal_t, parse_pair, positive, problem, solved,
 };
-use super::files::{check_output, figure_output, render_error, write};
+use super::files::{Outputs, render_error};
 use super::{CliError, library_error};
 use crate::io;
 use crate::plot::{self, models};
@@ -15,7 +15,7 @@ use crate::plot::{self, models};
 /// `regionmap trajectory`.
 #[derive(Debug, Args)]
 pub struct TrajectoryArgs {
-    /// Target configuration φ1ᵀ,φ2ᵀ in radians (at rest).
+    /// Target configuration φ1ᵀ,φ2ᵀ in radians (at rest), within 4π of the start.
     #[arg(long, value_name = "PHI1,PHI2", value_parser = parse_pair, allow_hyphen_values = true)]
     pub target: [f64; 2],
     /// The figure, .svg, .png or .pdf.
@@ -30,7 +30,7 @@ pub struct TrajectoryArgs {
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
     /// Sample step of the CSV: dimensionless, or in seconds with --params.
-    #[arg(long, default_value_t = 0.01, allow_hyphen_values = true)]
+    #[arg(value_parser = number::<f64>, long, default_value_t = 0.01, allow_hyphen_values = true)]
     pub dt: f64,
     /// Show the time-optimal control (searched as by `solve --optimal`): its switchings,
     /// singular arcs shaded, the three-switch T marked; the CSV then holds its samples,
@@ -51,10 +51,11 @@ pub struct TrajectoryArgs {
 
 /// Runs `trajectory`.
 pub fn run(a: &TrajectoryArgs) -> Result<u8, CliError> {
-    let format = figure_output("--out", &a.out, false)?;
+    let mut outputs = Outputs::new();
+    let format = outputs.plan_figure("--out", &a.out, false)?;
     let size = a.figure.size()?;
     if let Some(csv) = &a.csv {
-        check_output("--csv", csv)?;
+        outputs.plan("--csv", csv)?;
     }
     positive("--dt", a.dt)?;
     let p = problem(&a.model, &a.grid, 60)?;
@@ -96,11 +97,12 @@ pub fn run(a: &TrajectoryArgs) -> Result<u8, CliError> {
         };
         (bytes, rows)
     };
-    if let (Some(csv), Some(rows)) = (&a.csv, rows) {
-        write("--csv", csv, &io::trajectory_csv(&rows, p.scale()))?;
-        eprintln!("wrote {}", csv.display());
+    outputs.stage_bytes("--out", &bytes)?;
+    if let Some(rows) = rows {
+        outputs.stage_bytes("--csv", &io::trajectory_csv(&rows, p.scale()))?;
     }
-    write("--out", &a.out, &bytes)?;
-    eprintln!("wrote {}", a.out.display());
+    for path in outputs.commit()? {
+        eprintln!("wrote {}", path.display());
+    }
     Ok(0)
 }

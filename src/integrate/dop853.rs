@@ -52,6 +52,19 @@ pub enum IntegrationError {
         /// Time reached.
         t: f64,
     },
+    /// The work budget of the current target ran out ([`super::with_budget`]).
+    #[error("the work budget ran out at t = {t}")]
+    BudgetExhausted {
+        /// Time reached.
+        t: f64,
+    },
+    /// The control to integrate is not a valid relay (its times left the finite numbers
+    /// or their order).
+    #[error("no valid control to integrate: {reason}")]
+    InvalidControl {
+        /// Why.
+        reason: String,
+    },
 }
 
 /// An autonomous or time-dependent right-hand side `y' = f(t, y)` on `N` components.
@@ -524,6 +537,9 @@ pub fn integrate<const N: usize, F: Rhs<N>>(
     let mut last = false;
     let mut h_next = h;
     loop {
+        if !super::budget::charge() {
+            return Err(IntegrationError::BudgetExhausted { t });
+        }
         if accepted + rejected >= opts.max_steps {
             return Err(IntegrationError::MaxSteps {
                 t,

@@ -4,7 +4,10 @@
 //!
 //! Every arc is integrated on its own, so no step ever crosses a switching time.
 
+mod budget;
 pub mod dop853;
+
+pub use budget::{budget_left, process_budget_exhausted, set_process_budget, with_budget};
 
 pub use dop853::{DEFAULT_TOL, IntegrationError, Tolerance};
 

@@ -98,7 +98,7 @@ pub fn parse_params(text: &str, path: &Path) -> Result<SiArm, ParamsError> {
         .parse()
         .map_err(|e: toml::de::Error| ParamsError::Syntax {
             path: path.to_owned(),
-            message: e.message().to_owned(),
+            message: e.to_string().trim_end().to_owned(),
         })?;
     for key in table.keys() {
         if !PARAM_KEYS.iter().any(|(k, _)| k == key) {

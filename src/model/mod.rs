@@ -26,7 +26,7 @@ pub type State = [f64; 4];
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ModelError {
     /// One parameter is out of its range.
-    #[error("parameter `{param}` = {value}: {rule}")]
+    #[error("parameter `{param}` = {value:?}: {rule}")]
     Invalid {
         /// Name of the parameter, as on the command line or in the params file.
         param: &'static str,
@@ -103,6 +103,41 @@ fn non_negative(param: &'static str, value: f64) -> Result<f64, ModelError> {
     }
 }
 
+fn at_most(
+    param: &'static str,
+    value: f64,
+    max: f64,
+    rule: &'static str,
+) -> Result<f64, ModelError> {
+    if value <= max {
+        Ok(value)
+    } else {
+        Err(ModelError::Invalid { param, value, rule })
+    }
+}
+
+fn at_least(
+    param: &'static str,
+    value: f64,
+    min: f64,
+    rule: &'static str,
+) -> Result<f64, ModelError> {
+    if value >= min {
+        Ok(value)
+    } else {
+        Err(ModelError::Invalid { param, value, rule })
+    }
+}
+
+/// Largest dimensionless inertia `I1`, `I2` (over `m L1²`).
+pub const INERTIA_MAX: f64 = 1e4;
+/// Smallest `I2` (over `m L1²`).
+pub const I2_MIN: f64 = 1e-4;
+/// Largest `l` (over `L1`).
+pub const L_MAX: f64 = 100.0;
+/// Smallest and largest torque ratio `M1⁰/M2⁰`.
+pub const M1_MAX_RANGE: [f64; 2] = [1e-3, 1e3];
+
 /// A validated arm in dimensionless form (1.6): `m = L1 = M2⁰ = 1`.
 ///
 /// ```
@@ -122,12 +157,21 @@ pub struct Arm {
 impl Arm {
     /// Validates and builds an arm. Names in errors are the CLI's: `i1`, `i2`, `l`, `m1_max`.
     ///
-    /// Rules: all finite; `I1 ≥ 0`; `I2 > 0`; `l ≥ 0`; `M1⁰ > 0`; `(I1 + 1)·I2 > l²`.
+    /// Rules: all finite; `0 ≤ I1 ≤ 1e4`; `1e-4 ≤ I2 ≤ 1e4`; `0 ≤ l ≤ 100`;
+    /// `1e-3 ≤ M1⁰ ≤ 1e3`; `(I1 + 1)·I2 > l²`. The ranges keep every product of the
+    /// dynamics finite and the time scales of the two links within a few orders of
+    /// magnitude of each other (README, "Limits").
     pub fn new(i1: f64, i2: f64, l: f64, m1_max: f64) -> Result<Self, ModelError> {
         non_negative("i1", i1)?;
+        at_most("i1", i1, INERTIA_MAX, "must be at most 1e4")?;
         positive("i2", i2)?;
+        at_least("i2", i2, I2_MIN, "must be at least 1e-4")?;
+        at_most("i2", i2, INERTIA_MAX, "must be at most 1e4")?;
         non_negative("l", l)?;
+        at_most("l", l, L_MAX, "must be at most 100")?;
         positive("m1_max", m1_max)?;
+        at_least("m1_max", m1_max, M1_MAX_RANGE[0], "must be at least 1e-3")?;
+        at_most("m1_max", m1_max, M1_MAX_RANGE[1], "must be at most 1e3")?;
         let lhs = (i1 + 1.0) * i2;
         let rhs = l * l;
         if lhs <= rhs {
@@ -295,6 +339,14 @@ impl SiArm {
             });
         }
         let ml1 = self.mass2 * self.link1_length * self.link1_length;
+        let time = (ml1 / self.torque2_max).sqrt();
+        if !(ml1.is_finite() && ml1 > 0.0 && time.is_finite() && time > 0.0) {
+            return Err(ModelError::Invalid {
+                param: "mass2·link1_length²/torque2_max",
+                value: ml1 / self.torque2_max,
+                rule: "must be a positive finite number (the time unit is its square root)",
+            });
+        }
         let arm = Arm::new(
             self.inertia1 / ml1,
             self.inertia2 / ml1,
@@ -311,10 +363,10 @@ impl SiArm {
             },
             ModelError::Invalid { param, value, rule } => ModelError::Invalid {
                 param: match param {
-                    "i1" => "inertia1",
-                    "i2" => "inertia2",
-                    "l" => "com_distance",
-                    _ => "torque1_max",
+                    "i1" => "inertia1/(mass2·link1_length²)",
+                    "i2" => "inertia2/(mass2·link1_length²)",
+                    "l" => "com_distance/link1_length",
+                    _ => "torque1_max/torque2_max",
                 },
                 value,
                 rule,
@@ -322,7 +374,7 @@ impl SiArm {
             other => other,
         })?;
         let scale = Scale {
-            time: (ml1 / self.torque2_max).sqrt(),
+            time,
             torque: self.torque2_max,
         };
         Ok((arm, scale))

@@ -43,6 +43,9 @@ impl OptimumFailure {
     /// The kind of failure (the `optimal_failure.status` of JSON).
     pub fn kind(&self) -> OptimumFailureKind {
         match self {
+            OptimumFailure::Integration(IntegrationError::BudgetExhausted { .. }) => {
+                OptimumFailureKind::BudgetExhausted
+            }
             OptimumFailure::Integration(_) => OptimumFailureKind::IntegrationFailed,
             OptimumFailure::Restoration { .. } => OptimumFailureKind::Restoration,
         }

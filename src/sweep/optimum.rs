@@ -28,6 +28,23 @@ pub fn analyse_node(
     parent: Option<&Optimum>,
     opts: &OptimumOptions,
 ) -> Result<Analysis, IntegrationError> {
+    crate::integrate::with_budget(OPTIMUM_BUDGET, || {
+        analyse_within(arm, e, best, parent, opts)
+    })
+}
+
+/// Integrator steps the analysis of one target may take: ends a hopeless optimum search
+/// with `budget_exhausted`. The most a target of the l = 0.5 optimal sweep (61×61) takes
+/// is 1,210,778.
+pub const OPTIMUM_BUDGET: u64 = 20_000_000;
+
+fn analyse_within(
+    arm: &Arm,
+    e: &Endpoints,
+    best: &ModeSolution,
+    parent: Option<&Optimum>,
+    opts: &OptimumOptions,
+) -> Result<Analysis, IntegrationError> {
     let u = best
         .mode
         .relay(arm, best.times)

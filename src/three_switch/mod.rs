@@ -134,6 +134,9 @@ impl SolveFailure {
             SolveFailure::ConstraintActive { .. } => SolveStatus::ConstraintActive,
             SolveFailure::Stalled { .. } => SolveStatus::Stalled,
             SolveFailure::MaxIterations { .. } => SolveStatus::MaxIterations,
+            SolveFailure::Integration(IntegrationError::BudgetExhausted { .. }) => {
+                SolveStatus::BudgetExhausted
+            }
             SolveFailure::Integration(_) => SolveStatus::IntegrationFailed,
             SolveFailure::Verification { .. } => SolveStatus::VerificationFailed,
         }
@@ -241,6 +244,16 @@ impl Answer {
             best: Some(0),
             fell_back: false,
         }
+    }
+
+    /// No mode converged and one of them ran out of the target's work budget.
+    pub fn ran_out(&self) -> bool {
+        self.best.is_none()
+            && self.candidates.iter().any(|c| {
+                c.outcome
+                    .as_ref()
+                    .is_err_and(|e| e.status() == SolveStatus::BudgetExhausted)
+            })
     }
 
     /// `ok`, or the failure of the first mode tried.

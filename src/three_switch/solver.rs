@@ -156,6 +156,14 @@ fn residual_vec(x: &State, target: &State) -> [f64; 4] {
     std::array::from_fn(|i| x[i] - target[i])
 }
 
+/// Switching times that are no relay (non-finite, e.g. on an extreme arm): an
+/// integration failure of that mode, not a panic.
+fn invalid_control(e: crate::control::ControlError) -> IntegrationError {
+    IntegrationError::InvalidControl {
+        reason: e.to_string(),
+    }
+}
+
 fn evaluate(
     arm: &Arm,
     x0: State,
@@ -165,7 +173,7 @@ fn evaluate(
     tol: Tolerance,
 ) -> Result<Eval, IntegrationError> {
     let t = times_of(mode.kind, p);
-    let u = mode.relay(arm, t).expect("projected times are feasible");
+    let u = mode.relay(arm, t).map_err(invalid_control)?;
     let s = integrate::sensitivity(arm, x0, &u, tol)?;
     let r = residual_vec(&s.x_final, target);
     // Columns: ∂x(T)/∂p_k, with the momentum law's t1 = T/2 or t3 = t2 + T/2 built in.
@@ -208,7 +216,7 @@ fn evaluate_state(
 ) -> Result<Eval, IntegrationError> {
     let u = mode
         .relay(arm, times_of(mode.kind, p))
-        .expect("projected times are feasible");
+        .map_err(invalid_control)?;
     let x = integrate::final_state(arm, x0, &u, tol)?;
     Ok(Eval {
         r: residual_vec(&x, target),

@@ -63,6 +63,29 @@ pub fn solve_target(
     region: Region,
     parent: Option<Parent>,
 ) -> Answer {
+    let budget = if parent.is_some_and(|p| p.answer.ran_out()) {
+        HOPELESS_BUDGET
+    } else {
+        TARGET_BUDGET
+    };
+    crate::integrate::with_budget(budget, || solve_target_within(ctx, target, region, parent))
+}
+
+/// Integrator steps one target's solve may take ([`crate::integrate::with_budget`]): ends
+/// a hopeless search (an extreme arm) with `budget_exhausted`. The most a target of the
+/// default maps at `l = 0.2` and `0.5` takes is 421,238.
+pub const TARGET_BUDGET: u64 = 1_000_000;
+
+/// The budget of a target whose parent ran out of its own: a chain of hopeless targets
+/// (e.g. at the limits of the parameter ranges) ends in seconds, in `solve` as in a sweep.
+pub const HOPELESS_BUDGET: u64 = 100_000;
+
+fn solve_target_within(
+    ctx: &Context,
+    target: [f64; 2],
+    region: Region,
+    parent: Option<Parent>,
+) -> Answer {
     if region == Region::Start {
         return Answer::at_start();
     }
@@ -259,6 +282,17 @@ pub struct Neighbour<'a> {
 /// result replaces `own`'s when it is faster. `None` when nothing improved.
 /// Reads nothing but `own` and `neighbours`, so a sweep's repair pass and `solve` agree.
 pub fn repaired(
+    ctx: &Context,
+    target: [f64; 2],
+    own: &Answer,
+    neighbours: &[Neighbour],
+) -> Option<Answer> {
+    crate::integrate::with_budget(TARGET_BUDGET, || {
+        repaired_within(ctx, target, own, neighbours)
+    })
+}
+
+fn repaired_within(
     ctx: &Context,
     target: [f64; 2],
     own: &Answer,
