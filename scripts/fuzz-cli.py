@@ -9,7 +9,8 @@ panicked, that a failed run left no file (neither a temporary nor an output it w
 for), and that no special file or symbolic link given as an output was replaced. It
 prints the counts by outcome and exits 1 if any check failed. `--table` also re-runs the
 rows of the hardening table of issue 14 and prints their outcomes. CI runs a fast subset
-(`--cases 120`).
+(`--cases 120`). With `--table` it also interrupts 200 map runs near their end and checks
+that each set of three files is all new or all old, never mixed.
 """
 
 import argparse
@@ -346,6 +347,35 @@ def table(binary):
             shutil.rmtree(d, ignore_errors=True)
 
 
+def interrupted_sets(binary, n, rng):
+    """O2: SIGINT/SIGTERM at random times around the end of a map run (which writes three
+    files): afterwards each set must be all there (with the old files replaced) or all old,
+    never mixed, and no temporary may be left."""
+    states = Counter()
+    for i in range(n):
+        d = tempfile.mkdtemp(prefix="regionmap-o2-")
+        try:
+            names = ["m.svg", "m.csv", "m-boundary.csv"]
+            for f in names:
+                with open(os.path.join(d, f), "w") as fh:
+                    fh.write("old\n")
+            p = subprocess.Popen([binary, "--grid", "21", "--out", os.path.join(d, "m.svg"),
+                                  "--no-progress"], stdout=subprocess.DEVNULL,
+                                 stderr=subprocess.DEVNULL)
+            time.sleep(rng.uniform(0.0, 0.35))
+            p.send_signal(rng.choice([signal.SIGINT, signal.SIGTERM]))
+            p.wait()
+            new = [open(os.path.join(d, f), "rb").read() != b"old\n" for f in names]
+            temps = [f for f in os.listdir(d) if f.startswith(".regionmap-")]
+            key = "all new" if all(new) else "all old" if not any(new) else "MIXED"
+            states[key + (" + temporaries" if temps else "")] += 1
+        finally:
+            shutil.rmtree(d, ignore_errors=True)
+    print(f"\nO2: {n} map runs (3 files each) interrupted at random times: "
+          + ", ".join(f"{k} {v}" for k, v in sorted(states.items())))
+    return all(k in ("all new", "all old") for k in states)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", type=int, default=600)
@@ -421,9 +451,11 @@ def main():
     print(f"slowest case: {slowest[0]:.2f} s: {' '.join(slowest[1] or [])[:160]}")
     for kind, args, detail in problems[:20]:
         print(f"PROBLEM {kind}: {args}: {detail}")
+    ok_sets = True
     if a.table:
         table(binary)
-    sys.exit(1 if problems else 0)
+        ok_sets = interrupted_sets(binary, 200, rng)
+    sys.exit(1 if problems or not ok_sets else 0)
 
 
 if __name__ == "__main__":
