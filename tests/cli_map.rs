@@ -152,7 +152,9 @@ fn an_interrupted_sweep_leaves_no_files_under_the_final_names() {
     let out = d.path().join("big.png");
     let csv = d.path().join("big.csv");
     let bcsv = d.path().join("big-boundary.csv");
-    for signal in ["-INT", "-KILL"] {
+    // SIGINT and SIGTERM (issue 14, row O3) also remove the temporaries and exit with
+    // 128 + the signal; SIGKILL cannot be caught, but still leaves no final name.
+    for signal in ["-INT", "-TERM", "-KILL"] {
         let mut child = bin()
             .args([
                 "--out",
@@ -174,5 +176,19 @@ fn an_interrupted_sweep_leaves_no_files_under_the_final_names() {
         let st = child.wait().unwrap();
         assert!(!st.success(), "the run finished before the signal");
         assert_absent(&[&out, &csv, &bcsv]);
+        if signal != "-KILL" {
+            assert_eq!(st.code(), Some(if signal == "-INT" { 130 } else { 143 }));
+            for e in std::fs::read_dir(d.path()).unwrap() {
+                let n = e.unwrap().file_name().to_string_lossy().into_owned();
+                assert!(
+                    !n.starts_with(".regionmap-"),
+                    "{signal}: temporary {n} left"
+                );
+            }
+        }
+        // SIGKILL leaves its temporaries; the next signal's run must not see them.
+        for e in std::fs::read_dir(d.path()).unwrap() {
+            std::fs::remove_file(e.unwrap().path()).unwrap();
+        }
     }
 }

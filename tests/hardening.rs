@@ -225,37 +225,8 @@ fn o1_a_failing_second_output_leaves_the_first_untouched() {
     nothing_left(d.path(), &[]);
 }
 
-#[test]
-fn o3_sigint_and_sigterm_leave_no_temporaries_and_no_outputs() {
-    for signal in ["-INT", "-TERM"] {
-        let d = tempfile::tempdir().unwrap();
-        let out = d.path().join("big.svg");
-        let mut child = bin()
-            .args([
-                "--out",
-                out.to_str().unwrap(),
-                "--grid",
-                "401",
-                "--l",
-                "0.4",
-                "--no-progress",
-            ])
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
-        std::thread::sleep(Duration::from_millis(1500));
-        assert!(
-            Command::new("kill")
-                .args([signal, &child.id().to_string()])
-                .status()
-                .unwrap()
-                .success()
-        );
-        let st = child.wait().unwrap();
-        assert_eq!(st.code(), Some(if signal == "-INT" { 130 } else { 143 }));
-        nothing_left(d.path(), &["big.svg", "big.csv", "big-boundary.csv"]);
-    }
-}
+// O3 (SIGINT/SIGTERM remove the temporaries, exit 130/143): the interrupted-run test of
+// `tests/cli_map.rs`.
 
 #[test]
 fn o4_long_legal_names_work_and_too_long_derived_names_are_refused_before_work() {

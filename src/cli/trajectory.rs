@@ -74,14 +74,17 @@ pub fn run(a: &TrajectoryArgs) -> Result<u8, CliError> {
             a.dt
         )));
     }
-    let three = p
-        .trajectory(&t, best.times.t_final / 600.0)
-        .map_err(library_error)?;
+    // The three-switch histories, drawn 600 samples long (only when they are shown).
+    let three = || {
+        p.trajectory(&t, best.times.t_final / 600.0)
+            .map_err(library_error)
+    };
     let (bytes, rows) = if a.optimal {
         let dense = p
             .optimal_trajectory(&t, t_end / 600.0)
             .map_err(library_error)?;
-        let fig = models::fig3_optimal(&p, &t, &dense, a.compare.then_some(&three));
+        let compare = if a.compare { Some(three()?) } else { None };
+        let fig = models::fig3_optimal(&p, &t, &dense, compare.as_ref());
         let bytes = plot::render_sized(&fig, format, size).map_err(render_error)?;
         let rows = match &a.csv {
             Some(_) => Some(p.optimal_trajectory(&t, dt).map_err(library_error)?.samples),
@@ -89,6 +92,7 @@ pub fn run(a: &TrajectoryArgs) -> Result<u8, CliError> {
         };
         (bytes, rows)
     } else {
+        let three = three()?;
         let fig = models::fig3(&p, &t, &three);
         let bytes = plot::render_sized(&fig, format, size).map_err(render_error)?;
         let rows = match &a.csv {

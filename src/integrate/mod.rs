@@ -195,19 +195,31 @@ pub fn final_state(
     let mut x = x0;
     let mut h = 0.0;
     for arc in u.arcs() {
-        let end = integrate(
-            &StateFlow { arm, m: arc.m },
-            arc.t0,
-            with_cs(&x),
-            arc.t1,
-            options(tol, h, 4),
-            false,
-            |_, _, _, _, _| Flow::Continue,
-        )?;
-        x = state_of(&end.y);
-        h = end.h_next;
+        (x, h) = advance(&StateFlow { arm, m: arc.m }, arc.t0, arc.t1, x, h, tol)?;
     }
     Ok(x)
+}
+
+/// The state at `b` from `x` at `a` under `flow` (with `c, s`), starting with step `h`;
+/// and the step to go on with.
+fn advance<F: Rhs<6>>(
+    flow: &F,
+    a: f64,
+    b: f64,
+    x: State,
+    h: f64,
+    tol: Tolerance,
+) -> Result<(State, f64), IntegrationError> {
+    let end = integrate(
+        flow,
+        a,
+        with_cs(&x),
+        b,
+        options(tol, h, 4),
+        false,
+        |_, _, _, _, _| Flow::Continue,
+    )?;
+    Ok((state_of(&end.y), end.h_next))
 }
 
 /// The state with torques linear in time on a piece `[a, b]` (with `c, s`).
@@ -268,17 +280,7 @@ pub fn end_state(
             m_a: u.torque(a),
             m_b: u.torque_left(b),
         };
-        let end = integrate(
-            &flow,
-            a,
-            with_cs(&x),
-            b,
-            options(tol, h, 4),
-            false,
-            |_, _, _, _, _| Flow::Continue,
-        )?;
-        x = state_of(&end.y);
-        h = end.h_next;
+        (x, h) = advance(&flow, a, b, x, h, tol)?;
     }
     Ok(x)
 }

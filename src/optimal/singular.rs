@@ -250,7 +250,29 @@ struct ZFlow<'a> {
     lim: f64,
 }
 
-impl ZFlow<'_> {
+/// Integrator options of the state–costate flow (the error of all eight components
+/// counts), starting with step `h`.
+fn z_options(tol: Tolerance, h: f64) -> Options {
+    Options {
+        tol,
+        n_err: 0,
+        h0: h,
+        max_steps: MAX_STEPS,
+        ..Options::default()
+    }
+}
+
+impl<'a> ZFlow<'a> {
+    /// The flow of `shape` under the torques `m` (`None`: that drive's singular torque).
+    fn of(arm: &'a Arm, shape: &Shape, m: [Option<f64>; 2]) -> Self {
+        Self {
+            arm,
+            m,
+            d: shape.d,
+            lim: shape.limits[shape.d],
+        }
+    }
+
     /// Torques, Kelley coefficient and the unsaturated singular torque (NaN off the arc).
     fn torques(&self, z: &[f64; 8]) -> ([f64; 2], f64, f64) {
         let o = 1 - self.d;
@@ -336,19 +358,8 @@ fn shoot(
     for &(te_k, ev) in &events {
         if te_k > t {
             let m = shape.torque(p, 0.5 * (t + te_k));
-            let rhs = ZFlow {
-                arm,
-                m,
-                d: shape.d,
-                lim: shape.limits[shape.d],
-            };
-            let opts = Options {
-                tol,
-                n_err: 0,
-                h0: h,
-                max_steps: MAX_STEPS,
-                ..Options::default()
-            };
+            let rhs = ZFlow::of(arm, shape, m);
+            let opts = z_options(tol, h);
             let mut next_sample = if dt > 0.0 { t } else { f64::INFINITY };
             let end = dop853::integrate(&rhs, t, z, te_k, opts, dt > 0.0, |_, _, _, _, step| {
                 if let Some(st) = step {
@@ -444,22 +455,11 @@ fn simulate(
     let mut last = [0.0; 2];
     for w in cuts.windows(2) {
         let (a, b) = (w[0], w[1]);
-        let rhs = ZFlow {
-            arm,
-            m: shape.torque(&p, 0.5 * (a + b)),
-            d: shape.d,
-            lim: shape.limits[shape.d],
-        };
+        let rhs = ZFlow::of(arm, &shape, shape.torque(&p, 0.5 * (a + b)));
         rows.push((a, state(&z), rhs.torques(&z).0));
         let inner: Vec<f64> = times.iter().copied().filter(|&t| t > a && t < b).collect();
         let mut next = 0;
-        let opts = Options {
-            tol,
-            n_err: 0,
-            h0: h,
-            max_steps: MAX_STEPS,
-            ..Options::default()
-        };
+        let opts = z_options(tol, h);
         let end = dop853::integrate(&rhs, a, z, b, opts, true, |_, _, _, _, step| {
             if let Some(st) = step {
                 while next < inner.len() && inner[next] <= st.t1() {
@@ -749,12 +749,7 @@ fn check(
     let mut torque_range = [f64::INFINITY, f64::NEG_INFINITY];
     let mut kelley_min = f64::INFINITY;
     for (t, z, m) in &pass.samples {
-        let rhs = ZFlow {
-            arm,
-            m: *m,
-            d,
-            lim: shape.limits[d],
-        };
+        let rhs = ZFlow::of(arm, shape, *m);
         let (mm, b, raw) = rhs.torques(z);
         if m[d].is_none() {
             // The unsaturated value: a converged singular arc needs no saturation.
