@@ -2,15 +2,20 @@
 """Wall times of the commands whose speed the issues track, medians of repeated runs.
 
     scripts/timings.py [--bin BIN ...] [--runs N] [--solve-runs M]
+    scripts/timings.py --optimal-random 0.5=100 0.2=50 [--seed 1] [--bin BIN ...]
 
 With several `--bin`, runs are interleaved (A, B, A, B, …) so that both binaries see the
 same machine load. Defaults: target/release/regionmap, 5 runs of each map, 40 of `solve`.
-Prints one line per command and binary: median, min and max in seconds.
+Prints one line per command and binary: median, min and max in seconds. With
+`--optimal-random`, instead times `solve --optimal` once at each random target of
+scripts/compare/direct_transcription.py (same generator and seed) and prints the median.
 Standard library only.
 """
 
 import argparse
+import math
 import os
+import random
 import statistics
 import subprocess
 import tempfile
@@ -28,8 +33,12 @@ def main():
     p.add_argument("--bin", action="append")
     p.add_argument("--runs", type=int, default=5)
     p.add_argument("--solve-runs", type=int, default=40)
+    p.add_argument("--optimal-random", nargs="*", default=[])
+    p.add_argument("--seed", type=int, default=1)
     a = p.parse_args()
     bins = a.bin or ["target/release/regionmap"]
+    if a.optimal_random:
+        return optimal_random(bins, a.optimal_random, a.seed)
     with tempfile.TemporaryDirectory() as d:
         for label, args in COMMANDS:
             runs = a.solve_runs if args[0] == "solve" else a.runs
@@ -46,6 +55,25 @@ def main():
                 ts = times[b]
                 print(f"{label:<24} {os.path.relpath(b):<40} median {statistics.median(ts):.4f} s "
                       f"(min {min(ts):.4f}, max {max(ts):.4f}, {len(ts)} runs)")
+
+
+def optimal_random(bins, specs, seed):
+    for b in bins:
+        for spec in specs:
+            l, count = spec.split("=")
+            rng = random.Random(seed)
+            e = 2.0 * math.pi
+            ts = []
+            for _ in range(int(count)):
+                tg = (round(rng.uniform(-e, e), 6), round(rng.uniform(-e, e), 6))
+                cmd = [b, "solve", "--l", l, "--target", f"{tg[0]},{tg[1]}", "--optimal", "--json"]
+                t = time.perf_counter()
+                out = subprocess.run(cmd, capture_output=True)
+                ts.append(time.perf_counter() - t)
+                if out.returncode != 0:
+                    raise SystemExit(f"{cmd} failed: {out.stderr.decode()}")
+            print(f"solve --optimal, l = {l}, {count} random targets  {os.path.relpath(b):<30} "
+                  f"median {statistics.median(ts):.4f} s (min {min(ts):.4f}, max {max(ts):.4f})")
 
 
 if __name__ == "__main__":

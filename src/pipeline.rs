@@ -595,11 +595,7 @@ impl Problem {
                 .into_iter()
                 .chain(std::iter::once((target, Some(answer.clone()))));
             for (t, a) in steps {
-                let best = a
-                    .as_ref()
-                    .and_then(|a| a.best().cloned())
-                    .filter(|s| s.times.t_final > 0.0);
-                let Some(best) = best else {
+                let Some(a) = a.filter(|a| a.best().is_some_and(|s| s.times.t_final > 0.0)) else {
                     analysis = None;
                     continue;
                 };
@@ -607,8 +603,9 @@ impl Problem {
                     start: self.start,
                     target: t,
                 };
-                let parent = analysis.as_ref().and_then(|a| a.optimum.as_ref().ok());
-                analysis = sweep::analyse_node(&self.arm, &e, &best, parent, &oopts).ok();
+                analysis = sweep::analyse_node(&self.arm, &e, &a, analysis.as_ref(), &oopts)
+                    .ok()
+                    .map(|x| if t == target { x } else { x.compact() });
             }
             analysis
         } else {

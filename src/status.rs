@@ -76,6 +76,9 @@ named_enum! {
         VerificationFailed = "verification_failed",
         /// The target's work budget (integrator steps) ran out: a hopeless search ended.
         BudgetExhausted = "budget_exhausted",
+        /// Not tried: a mode outside the region's kind is only continued from the parent's
+        /// solution, and the parent has none.
+        NotPropagated = "not_propagated",
     }
 }
 
@@ -100,6 +103,8 @@ named_enum! {
         VerificationFailed = "verification_failed",
         /// See [`SolveStatus::BudgetExhausted`].
         BudgetExhausted = "budget_exhausted",
+        /// See [`SolveStatus::NotPropagated`].
+        NotPropagated = "not_propagated",
     }
 }
 
@@ -112,6 +117,7 @@ impl From<SolveStatus> for PointStatus {
             SolveStatus::IntegrationFailed => PointStatus::IntegrationFailed,
             SolveStatus::VerificationFailed => PointStatus::VerificationFailed,
             SolveStatus::BudgetExhausted => PointStatus::BudgetExhausted,
+            SolveStatus::NotPropagated => PointStatus::NotPropagated,
         }
     }
 }
@@ -146,6 +152,25 @@ named_enum! {
         Restoration = "restoration_failed",
         /// The target's work budget ran out.
         BudgetExhausted = "budget_exhausted",
+    }
+}
+
+named_enum! {
+    /// The verdict of the second-order sufficient conditions for a bang-bang extremal
+    /// (Maurer & Osmolovskii; Maurer, Büskens, Kim & Kaya 2005).
+    pub enum SecondOrderStatus {
+        /// Strict bang-bang property and a positive definite reduced Hessian of the
+        /// induced switching-time problem (or a null space {0}): a strict strong local
+        /// minimum.
+        StrictLocalMinimum = "strict_local_minimum",
+        /// The reduced Hessian has a negative eigenvalue: a feasible change of the
+        /// switching times lowers T, so the extremal is no local minimum.
+        NotAMinimum = "not_a_minimum",
+        /// The test cannot decide (strict bang-bang property fails, irregular end
+        /// conditions, or an eigenvalue within the round-off of 0).
+        Inconclusive = "inconclusive",
+        /// The theory does not apply: a singular arc, or not an extremal.
+        NotApplicable = "not_applicable",
     }
 }
 

@@ -50,9 +50,12 @@ fn solve_json_reproduces_4_4() {
             "t3",
             "T",
             "residual",
+            "of_region_kind",
             "candidates"
         ]
     );
+    assert_eq!(v["of_region_kind"], true);
+    assert_eq!(v["candidates"].as_array().unwrap().len(), 8);
     assert_eq!(field::<Region>(&v["region"]), Region::Phi1 { alpha: 0 });
     assert_eq!(field::<PointStatus>(&v["status"]), PointStatus::Ok);
     assert_eq!(v["one_switch_control"], 1);
@@ -229,16 +232,17 @@ fn no_solution_exits_1_with_status_and_candidates() {
         PointStatus::MaxIterations
     );
     let cands = v["candidates"].as_array().unwrap();
-    assert_eq!(
-        cands.len(),
-        6,
-        "both beta of kind 1, then all four of kind 2"
-    );
-    for c in cands {
-        assert_eq!(
-            field::<PointStatus>(&c["status"]),
+    assert_eq!(cands.len(), 8, "all eight modes");
+    // Both β of kind 1 with α = 0, then all four of kind 2 (discovered in full when
+    // nothing converged) fail by the iteration limit; kind 1 with α = 1 has no parent
+    // solution to continue.
+    for (i, c) in cands.iter().enumerate() {
+        let want = if i < 6 {
             PointStatus::MaxIterations
-        );
+        } else {
+            PointStatus::NotPropagated
+        };
+        assert_eq!(field::<PointStatus>(&c["status"]), want, "{c}");
         assert!(c.get("T").is_none());
     }
 }

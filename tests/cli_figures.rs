@@ -404,6 +404,7 @@ fn sweep_optimal_adds_the_columns_and_draws_the_gap() {
     assert_eq!(
         &header[13..],
         [
+            "of_region_kind",
             "pmp_status",
             "T_opt",
             "M1_switch_count",
@@ -411,7 +412,8 @@ fn sweep_optimal_adds_the_columns_and_draws_the_gap() {
             "gap",
             "T_opt_pmp_status",
             "T_opt_singular_arcs",
-            "T_opt_structure"
+            "T_opt_structure",
+            "T_opt_second_order"
         ]
     );
     for line in text.lines().skip(1) {
@@ -421,22 +423,28 @@ fn sweep_optimal_adds_the_columns_and_draws_the_gap() {
         }
         let (t, t_opt, gap): (f64, f64, f64) = (
             f[9].parse().unwrap(),
-            f[14].parse().unwrap(),
-            f[17].parse().unwrap(),
+            f[15].parse().unwrap(),
+            f[18].parse().unwrap(),
         );
         assert!(t_opt <= t + 1e-12, "{line}");
         assert!((gap - (t / t_opt - 1.0)).abs() < 1e-12);
-        assert!(f[18].parse::<PmpStatus>().is_ok(), "{line}");
-        assert!(["0", "1"].contains(&f[19]), "{line}");
+        assert!(f[19].parse::<PmpStatus>().is_ok(), "{line}");
+        assert!(["0", "1"].contains(&f[20]), "{line}");
         // The structure agrees with the counts: `+-;+-+` has 1 and 2 sign changes.
-        let (m1, m2) = f[20].split_once(';').expect("M1;M2");
+        let (m1, m2) = f[21].split_once(';').expect("M1;M2");
         let changes = |s: &str| {
             let signs: Vec<char> = s.chars().filter(|c| *c != 's').collect();
             signs.windows(2).filter(|w| w[0] != w[1]).count()
         };
-        assert_eq!(changes(m1).to_string(), f[15], "{line}");
-        assert_eq!(changes(m2).to_string(), f[16], "{line}");
-        assert_eq!(f[20].contains('s'), f[19] == "1", "{line}");
+        assert_eq!(changes(m1).to_string(), f[16], "{line}");
+        assert_eq!(changes(m2).to_string(), f[17], "{line}");
+        assert!(
+            f[22]
+                .parse::<regionmap::status::SecondOrderStatus>()
+                .is_ok(),
+            "{line}"
+        );
+        assert_eq!(f[21].contains('s'), f[20] == "1", "{line}");
     }
     assert_eq!(&std::fs::read(&out).unwrap()[..4], b"\x89PNG");
     let err = String::from_utf8_lossy(&o.stderr);

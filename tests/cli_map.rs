@@ -29,7 +29,7 @@ fn main_command_writes_figure_and_both_csv_files() {
     let bnd = std::fs::read_to_string(d.path().join("fig2-boundary.csv")).unwrap();
     assert_eq!(
         grid.lines().next().unwrap(),
-        "phi1_T,phi2_T,region,one_switch_control,alpha,beta,t1,t2,t3,T,residual,status,T_other_beta"
+        "phi1_T,phi2_T,region,one_switch_control,alpha,beta,t1,t2,t3,T,residual,status,T_other_beta,of_region_kind"
     );
     assert_eq!(grid.lines().count(), 1 + 121);
     assert_eq!(

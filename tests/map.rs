@@ -283,7 +283,7 @@ fn map_classification_picks_the_solvable_kind_at_l_0_5() {
     let problem = Problem::builder().arm(arm).build().unwrap();
     let a = problem.solve([1.0, 2.0]).unwrap().answer;
     let best = a.best().expect("converged");
-    assert!(!a.fell_back);
+    assert_eq!(a.of_region_kind(), Some(true));
     assert!(
         (best.times.t_final - 2.1317).abs() < 1e-4,
         "{}",

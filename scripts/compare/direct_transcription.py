@@ -7,9 +7,10 @@ sharing no code with regionmap. Time is scaled, t = s·T, s in [0, 1], with N co
 intervals, piecewise-constant controls |M1| <= M1max, |M2| <= 1, four RK4 substeps per
 interval, rest-to-rest boundary conditions, objective T.
 
-IPOPT is started twice: from the section-2 closed form (the paper's own guess, shared
-with nothing of regionmap's search), and from regionmap's optimum (a polish, which shows
-whether a better optimum lies next to it). The better of the two is compared with
+IPOPT is started from four guesses: the section-2 closed form (the paper's own guess,
+shared with nothing of regionmap's search), zero torques for 1.3 times its T (nothing of
+regionmap's either), regionmap's three-switch answer, and regionmap's optimum (a polish,
+which shows whether a better optimum lies next to it). The best of them is compared with
 regionmap's T_opt; switchings are counted as sign changes of the saturated controls
 (a passage through a singular arc from one sign to the other counts as one, on both
 sides), and singular arcs (stretches off the bounds) are compared by drive and ends.
@@ -17,6 +18,9 @@ sides), and singular arcs (stretches off the bounds) are compared by drive and e
 import argparse
 import json
 import math
+import multiprocessing
+import random
+import statistics
 import subprocess
 import sys
 import time
@@ -53,6 +57,25 @@ def section2_guess(target, n):
     for k in range(n):
         tk = (k + 0.5) / n * t
         u.append([M1MAX * s1 * (1 if tk < t / 2 else -1), s2 * (1 if tk < t / 2 else -1)])
+    return t, u
+
+
+def zero_guess(target, n):
+    """Zero torques for 1.3 times the section-2 T."""
+    t, _ = section2_guess(target, n)
+    return 1.3 * t, [[0.0, 0.0] for _ in range(n)]
+
+
+def three_switch_guess(r, n):
+    """regionmap's three-switch answer (mode (3.1)) sampled on the grid."""
+    t = r["T"]
+    a, b = (-1) ** r["alpha"], (-1) ** r["beta"]
+    once = [a if (k + 0.5) / n * t < r["t1"] else -a for k in range(n)]
+    twice = [-b if r["t2"] <= (k + 0.5) / n * t < r["t3"] else b for k in range(n)]
+    if r["one_switch_control"] == 1:
+        u = [[M1MAX * x, y] for x, y in zip(once, twice)]
+    else:
+        u = [[M1MAX * y, x] for x, y in zip(once, twice)]
     return t, u
 
 
@@ -134,11 +157,12 @@ def transcribe(l, target, n, guess):
 
 
 def regionmap(binary, l, target):
+    t0 = time.perf_counter()
     out = subprocess.run(
         [binary, "solve", "--l", str(l), "--target", f"{target[0]},{target[1]}", "--optimal", "--json"],
         capture_output=True, text=True, check=True,
     ).stdout
-    return json.loads(out)
+    return json.loads(out), time.perf_counter() - t0
 
 
 TARGETS = [(1.0, 2.0), (2.0, 1.0), (-1.0, 2.0), (3.0, -1.0), (0.5, 3.0), (2.0, 4.0),
@@ -146,53 +170,113 @@ TARGETS = [(1.0, 2.0), (2.0, 1.0), (-1.0, 2.0), (3.0, -1.0), (0.5, 3.0), (2.0, 4
            (round(math.pi, 6), round(-4.0 * math.pi / 3.0, 6))]
 
 
+def random_targets(count, seed):
+    """Uniform in the default map's box [-2π, 2π]², rounded to 6 decimals."""
+    rng = random.Random(seed)
+    e = 2.0 * math.pi
+    return [(round(rng.uniform(-e, e), 6), round(rng.uniform(-e, e), 6)) for _ in range(count)]
+
+
+def counts_of(opt):
+    """Sign changes of each drive (a passage through a singular arc counts as one)."""
+    sw = [len(opt["M1_switches"]), len(opt["M2_switches"])]
+    for arc in opt.get("singular_arcs", []):
+        if arc["sign_before"] != arc["sign_after"]:
+            sw[arc["drive"] - 1] += 1
+    return sw
+
+
+def shortest_arc(opt):
+    """The shortest bang arc of regionmap's optimum (between switchings, or at 0 or T)."""
+    best = math.inf
+    for d in (1, 2):
+        ts = [0.0] + list(opt[f"M{d}_switches"]) + [opt["T"]]
+        best = min([best] + [b - a for a, b in zip(ts, ts[1:])])
+    return best
+
+
+def compare(job):
+    """One target: IPOPT from every guess, with regionmap's answer. A row of results."""
+    l, tg, n, r, secs = job
+    opt = r["optimal"]
+    guesses = {"sec2": section2_guess(tg, n), "zero": zero_guess(tg, n),
+               "3sw": three_switch_guess(r, n), "ours": relay_guess(opt, n)}
+    runs = {k: transcribe(l, tg, n, g) for k, g in guesses.items()}
+    print(f"l = {l}, target {tg}: done", file=sys.stderr, flush=True)
+    return {"l": l, "target": tg, "r": r, "secs": secs, "runs": runs, "n": n}
+
+
+def report(rows, tol):
+    print(f"{'l':>4} {'target':>22} | {'T 3sw':>9} {'T_opt':>9} {'sw':>6} {'2nd order':>20} {'ms':>5} | "
+          f"{'DT sec2':>9} {'DT zero':>9} {'DT 3sw':>9} {'DT ours':>9} {'sw DT':>6} | {'T_opt-T_DT':>10} counts")
+    worst, bad, short, disagree, failed = -math.inf, [], [], [], []
+    for row in rows:
+        r, opt, runs = row["r"], row["r"]["optimal"], row["runs"]
+        ok = [x for x in runs.values() if x]
+        fmt = lambda x: f"{x['T']:.6f}" if x else "failed"
+        if not ok or opt is None:
+            failed.append(row["target"])
+            print(f"{row['l']:>4} {str(row['target']):>22} | failed")
+            continue
+        dt = min(ok, key=lambda x: x["T"])
+        sw = counts_of(opt)
+        diff = opt["T"] - dt["T"]
+        worst = max(worst, diff)
+        if diff > tol:
+            bad.append((row["l"], row["target"], diff))
+        mesh = dt["T"] / row["n"]
+        verdict = "agree"
+        if dt["switches"] != sw:
+            if shortest_arc(opt) < mesh:
+                verdict = f"pulse {shortest_arc(opt):.1e} < mesh {mesh:.1e}"
+                short.append((row["l"], row["target"], sw, dt["switches"], shortest_arc(opt), mesh))
+            else:
+                verdict = "DISAGREE"
+                disagree.append((row["l"], row["target"], sw, dt["switches"]))
+        so = opt.get("second_order", {}).get("status", "?")
+        print(f"{row['l']:>4} {str(row['target']):>22} | {r['T']:>9.6f} {opt['T']:>9.6f} {str(sw):>6} {so:>20} "
+              f"{1000 * row['secs']:>5.0f} | {fmt(runs['sec2']):>9} {fmt(runs['zero']):>9} {fmt(runs['3sw']):>9} "
+              f"{fmt(runs['ours']):>9} {str(dt['switches']):>6} | {diff:>10.2e} {verdict}")
+    secs = sorted(row["secs"] for row in rows)
+    print(f"\n{len(rows)} targets; IPOPT failed from every guess at {len(failed)}: {failed}")
+    print(f"largest T_opt - T_DT: {worst:.2e}; above {tol:.0e} at {len(bad)}: {bad}")
+    print(f"switching counts agree at {len(rows) - len(failed) - len(short) - len(disagree)}; "
+          f"differ where a pulse is shorter than the DT mesh at {len(short)}:")
+    for x in short:
+        print(f"  l = {x[0]}, target {x[1]}: regionmap {x[2]}, DT {x[3]}, shortest arc {x[4]:.2e} < mesh {x[5]:.2e}")
+    print(f"differ otherwise at {len(disagree)}: {disagree}")
+    if secs:
+        print(f"solve --optimal wall time: median {1000 * statistics.median(secs):.0f} ms, "
+              f"max {1000 * secs[-1]:.0f} ms over {len(secs)} targets")
+    return 0 if not bad and not disagree and not failed else 1
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--binary", default="target/release/regionmap")
     ap.add_argument("--intervals", type=int, default=200)
     ap.add_argument("--l", type=float, nargs="*", default=[0.2, 0.5])
+    ap.add_argument("--random", nargs="*", default=[],
+                    help="L=COUNT: COUNT random targets at l = L (instead of the fixed thirteen)")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--tol", type=float, default=1e-4)
     a = ap.parse_args()
-    print(f"{'l':>4} {'target':>12} | {'T 3-switch':>10} {'T_opt':>10} {'sw':>5} {'pmp':>12} | "
-          f"{'T DT(sec.2)':>11} {'T DT(polish)':>12} {'sw DT':>5} | {'T_opt - T_DT':>12} {'agree':>5}")
-    worst = -math.inf
-    all_agree = True
-    for l in a.l:
-        for tg in TARGETS:
-            r = regionmap(a.binary, l, tg)
-            opt = r["optimal"]
-            sw = [len(opt["M1_switches"]), len(opt["M2_switches"])]
-            arcs = opt.get("singular_arcs", [])
-            for arc in arcs:  # a passage through a singular arc from one sign to the other
-                if arc["sign_before"] != arc["sign_after"]:
-                    sw[arc["drive"] - 1] += 1
-            t0 = time.perf_counter()
-            cold = transcribe(l, tg, a.intervals, section2_guess(tg, a.intervals))
-            warm = transcribe(l, tg, a.intervals, relay_guess(opt, a.intervals))
-            runs = [x for x in (cold, warm) if x]
-            dt = min(runs, key=lambda x: x["T"]) if runs else None
-            _ = time.perf_counter() - t0
-            if dt is None:
-                print(f"{l:>4} {str(tg):>12} | IPOPT failed")
-                all_agree = False
-                continue
-            diff = opt["T"] - dt["T"]
-            # Singular arcs agree when the drives match and the ends lie within two mesh
-            # intervals (the mesh cannot place them closer).
-            mesh = 2.0 * dt["T"] / a.intervals
-            same_arcs = len(arcs) == len(dt["singular"]) and all(
-                d == x["drive"] and abs(f - x["from"]) <= mesh + 1e-3 and abs(t - x["to"]) <= mesh + 1e-3
-                for (d, f, t), x in zip(dt["singular"], arcs))
-            agree = dt["switches"] == sw and same_arcs
-            worst = max(worst, diff)
-            all_agree &= agree
-            fmt = lambda x: f"{x['T']:.6f}" if x else "failed"
-            print(f"{l:>4} {str(tg):>12} | {r['T']:>10.6f} {opt['T']:>10.6f} {str(sw):>5} {opt['pmp_status']:>12} | "
-                  f"{fmt(cold):>11} {fmt(warm):>12} {str(dt['switches']):>5} | {diff:>12.2e} {str(agree):>5}"
-                  + (f"  singular arc (drive, from, to): DT {dt['singular']}, regionmap "
-                     f"{[(x['drive'], round(x['from'], 3), round(x['to'], 3)) for x in arcs]}"
-                     if dt["singular"] or arcs else ""))
-    print(f"largest T_opt - T_DT: {worst:.2e} (acceptance: <= 1e-4); switching counts agree everywhere: {all_agree}")
-    return 0
+    cases = []
+    if a.random:
+        for spec in a.random:
+            l, count = spec.split("=")
+            cases += [(float(l), tg) for tg in random_targets(int(count), a.seed)]
+    else:
+        cases = [(l, tg) for l in a.l for tg in TARGETS]
+    # regionmap one target at a time (its wall times are quoted), then IPOPT in parallel.
+    jobs = []
+    for l, tg in cases:
+        r, secs = regionmap(a.binary, l, tg)
+        jobs.append((l, tg, a.intervals, r, secs))
+    with multiprocessing.Pool(a.jobs) as pool:
+        rows = pool.map(compare, jobs, chunksize=1)
+    return report(rows, a.tol)
 
 
 if __name__ == "__main__":

@@ -30,7 +30,8 @@ pub enum ColorBy {
 #[derive(Debug, Args)]
 pub struct SweepArgs {
     /// Grid CSV to write: phi1_T, phi2_T, region, one_switch_control, alpha, beta, t1,
-    /// t2, t3, T, residual, status, T_other_beta (README, "CSV columns"); with --params
+    /// t2, t3, T, residual, status, T_other_beta, of_region_kind (README, "CSV
+    /// columns"); with --params
     /// also t1_s, t2_s, t3_s, T_s, T_other_beta_s (and T_opt_s).
     #[arg(long, value_name = "FILE")]
     pub csv: PathBuf,
@@ -48,7 +49,7 @@ pub struct SweepArgs {
     pub figure: AngleFigureArgs,
     /// Certify every point's answer with the maximum principle and search the true
     /// optimum (adds the CSV columns pmp_status, T_opt, M1_switch_count, M2_switch_count,
-    /// gap, T_opt_pmp_status, T_opt_singular_arcs, T_opt_structure).
+    /// gap, T_opt_pmp_status, T_opt_singular_arcs, T_opt_structure, T_opt_second_order).
     #[arg(long)]
     pub optimal: bool,
     /// The grid.

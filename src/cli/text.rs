@@ -32,10 +32,10 @@ pub fn describe(t: &TargetAnswer, arm: &Arm, scale: Option<Scale>) -> String {
         None => "nothing to do",
     };
     let _ = writeln!(s, "region {} (by the traced Φ0(l)): {kind}", answer.region);
-    if answer.fell_back {
+    if answer.of_region_kind() == Some(false) {
         let _ = writeln!(
             s,
-            "note: that kind has no solution here; the other kind was used"
+            "note: a mode of the other kind is faster here (all eight modes were tried)"
         );
     }
     let _ = writeln!(s, "candidates:");

@@ -21,7 +21,7 @@ fn opt(x: Option<f64>) -> String {
 }
 
 /// Header of the grid CSV.
-pub const GRID_HEADER: [&str; 13] = [
+pub const GRID_HEADER: [&str; 14] = [
     "phi1_T",
     "phi2_T",
     "region",
@@ -35,6 +35,7 @@ pub const GRID_HEADER: [&str; 13] = [
     "residual",
     "status",
     "T_other_beta",
+    "of_region_kind",
 ];
 
 /// Columns appended to the grid CSV with a [`Scale`]: the times in seconds.
@@ -77,7 +78,7 @@ pub fn grid_csv(sweep: &Sweep, scale: Option<Scale>) -> Vec<u8> {
 /// (`pmp_status`), the optimum found (`T_opt`, its sign changes per drive, `gap`), the
 /// optimum's own certificate, its number of singular arcs and its switching structure
 /// (`+-;+-+`: the pieces of M1, then of M2; `s` a singular arc).
-pub const OPTIMAL_HEADER: [&str; 8] = [
+pub const OPTIMAL_HEADER: [&str; 9] = [
     "pmp_status",
     "T_opt",
     "M1_switch_count",
@@ -86,6 +87,7 @@ pub const OPTIMAL_HEADER: [&str; 8] = [
     "T_opt_pmp_status",
     "T_opt_singular_arcs",
     "T_opt_structure",
+    "T_opt_second_order",
 ];
 
 /// [`grid_csv`] streamed to a writer; with the [`OPTIMAL_HEADER`] columns when the sweep
@@ -136,6 +138,11 @@ pub fn write_grid_csv<W: Write>(
             opt(best.map(|s| s.residual)),
             p.status().to_string(),
             opt(p.t_other_beta()),
+            p.answer
+                .as_ref()
+                .and_then(|a| a.of_region_kind())
+                .map(|b| b.to_string())
+                .unwrap_or_default(),
         ];
         let a = p.optimal.as_ref();
         let o = a.and_then(|a| a.optimum.as_ref().ok());
@@ -160,6 +167,10 @@ pub fn write_grid_csv<W: Write>(
                     .unwrap_or_default(),
             );
             row.push(o.map(|o| o.structure().key()).unwrap_or_default());
+            row.push(
+                o.map(|o| o.second_order.status.to_string())
+                    .unwrap_or_default(),
+            );
         }
         if let Some(sc) = scale {
             row.push(seconds(t.map(|t| t.t1), sc));

@@ -106,6 +106,12 @@ pub fn optimum_json(o: &Optimum, scale: Option<Scale>) -> Value {
         "singular_arcs": arcs,
         "needles": o.needles,
         "note": o.note,
+        "second_order": {
+            "status": o.second_order.status,
+            "min_eigenvalue": o.second_order.min_eigenvalue,
+            "null_dimension": o.second_order.null_dimension,
+            "reason": o.second_order.reason,
+        },
     });
     if let Some(sc) = scale {
         let f = |xs: &[f64]| xs.iter().map(|t| t * sc.time).collect::<Vec<f64>>();
@@ -139,6 +145,7 @@ pub fn add_analysis(
         Ok(o) => {
             let mut ov = optimum_json(o, scale);
             let oo = ov.as_object_mut().expect("object");
+            oo.insert("extremals_found".into(), json!(a.extremals_found));
             match control {
                 Ok(c) => oo.insert("control".into(), control_json(&c)),
                 Err(e) => {
@@ -160,7 +167,7 @@ pub fn add_analysis(
 
 /// The JSON object of `regionmap solve --json`: `region`, `status`,
 /// `one_switch_control`, `alpha`, `beta`, `t1`, `t2`, `t3`, `T`, `residual`,
-/// `candidates`, and `seconds` when the arm is in SI units; with an analysis also `pmp`
+/// `of_region_kind`, `candidates`, and `seconds` when the arm is in SI units; with an analysis also `pmp`
 /// and `optimal` (with its `control`). Without a solution: `region`, `status` and
 /// `candidates` only.
 ///
@@ -195,6 +202,7 @@ pub fn answer_json(problem: &Problem, t: &TargetAnswer) -> Value {
         "t3": times.t3,
         "T": times.t_final,
         "residual": best.residual,
+        "of_region_kind": answer.of_region_kind(),
         "candidates": candidates,
     });
     if let Some(scale) = scale {

@@ -4,17 +4,23 @@
 //! number of switchings, and certifies it; where relay controls only approach the
 //! optimum, the singular extremal is computed.
 //!
-//! Dependencies run one way: `options` ← `certificate` ← `singular` ← `sto`.
+//! Dependencies run one way: `options` ← `certificate` ← `switching` ←
+//! `second_order` ← `singular` ← `sto`.
 
 mod certificate;
 mod options;
+mod second_order;
 mod singular;
 mod sto;
+mod switching;
 
 pub use certificate::{Certificate, CostateSample, PmpStatus, certify, normalized};
 pub use options::{CertifyOptions, OptimumOptions};
-pub use singular::{SingularArc, SingularControl, SingularSolution, singular_extremal};
-pub use sto::{MAX_SWITCHES, Optimum, OptimumFailure, TABLE_AIM, optimize};
+pub use second_order::{EIGEN_TOL, STRICT_MARGIN, SecondOrder, second_order, strict_bang_bang};
+pub use singular::{
+    SingularArc, SingularControl, SingularSolution, continued_singular, singular_extremal,
+};
+pub use sto::{MAX_SWITCHES, Optimum, OptimumFailure, TABLE_AIM, continue_optimum, optimize};
 
 use crate::control::Relay;
 use crate::integrate::IntegrationError;
@@ -28,7 +34,15 @@ pub struct Analysis {
     pub pmp: Certificate,
     /// The time-optimal control found, or why there is none.
     pub optimum: Result<Optimum, OptimumFailure>,
+    /// Distinct certified extremals the search found (different structure or T).
+    pub extremals_found: usize,
+    /// The other distinct optima found (relay controls, fastest first, at most
+    /// [`CARRIED`]): where a neighbour's search starts too.
+    pub others: Vec<Relay>,
 }
+
+/// Most optima an analysis keeps besides the best, for its neighbours to start from.
+pub const CARRIED: usize = 3;
 
 impl Analysis {
     /// `T_three_switch / T_opt − 1`, when the optimum was found.
@@ -70,5 +84,15 @@ pub fn analyse(
 ) -> Result<Analysis, IntegrationError> {
     let pmp = certify(arm, e, u, &opts.certify)?;
     let optimum = optimize(arm, e, u, opts);
-    Ok(Analysis { pmp, optimum })
+    let extremals_found = usize::from(
+        optimum
+            .as_ref()
+            .is_ok_and(|o| o.certificate.status.is_certified()),
+    );
+    Ok(Analysis {
+        pmp,
+        optimum,
+        extremals_found,
+        others: Vec::new(),
+    })
 }

@@ -661,6 +661,32 @@ pub fn singular_extremal(
     if !shape.ordered(&p) {
         return None;
     }
+    solve_shape(arm, e, &shape, p, opts)
+}
+
+/// The singular extremal `s` of a neighbouring target, continued to `e` by Newton from its
+/// own unknowns (same structure). `None` where Newton fails; check the certificate.
+pub fn continued_singular(
+    arm: &Arm,
+    e: &Endpoints,
+    s: &SingularSolution,
+    opts: &OptimumOptions,
+) -> Option<SingularSolution> {
+    let (shape, p) = layout(&s.control);
+    if !shape.ordered(&p) {
+        return None;
+    }
+    solve_shape(arm, e, &shape, p, opts)
+}
+
+/// Newton on the shooting residual of `shape` from the unknowns `p`, then the check.
+fn solve_shape(
+    arm: &Arm,
+    e: &Endpoints,
+    shape: &Shape,
+    mut p: Vec<f64>,
+    opts: &OptimumOptions,
+) -> Option<SingularSolution> {
     let tol = opts.tol;
     let aim = 1e-2 * opts.residual_tol;
     let n = shape.n();
@@ -668,7 +694,7 @@ pub fn singular_extremal(
         if !shape.ordered(p) {
             return None;
         }
-        shoot(arm, e, &shape, p, tol, 0.0).map(|s| s.residual)
+        shoot(arm, e, shape, p, tol, 0.0).map(|s| s.residual)
     };
     let mut r = eval(&p)?;
     let mut iterations = 0;
@@ -721,7 +747,7 @@ pub fn singular_extremal(
     if max_abs(&r) > aim {
         return None;
     }
-    check(arm, e, &shape, &p, opts, iterations, cond, max_abs(&r[4..]))
+    check(arm, e, shape, &p, opts, iterations, cond, max_abs(&r[4..]))
 }
 
 /// Re-simulates the shooting solution at the verification tolerance and certifies it.

@@ -17,11 +17,13 @@ use thiserror::Error;
 
 use super::certificate::{Certificate, PmpStatus, certify, normalized};
 use super::options::OptimumOptions;
-use super::singular::{SingularSolution, singular_extremal};
+use super::second_order::{SecondOrder, SecondOrderStatus, second_order};
+use super::singular::{SingularSolution, continued_singular, singular_extremal};
+use super::switching::{Durations, constraints};
 use crate::control::{Control, Relay, Structure};
 use crate::integrate::{self, IntegrationError, Tolerance};
 use crate::integrate::{Sample, samples, verification_tol};
-use crate::model::{Arm, Endpoints, State};
+use crate::model::{Arm, Endpoints};
 use crate::numerics::{backtrack, min_norm_solve};
 use crate::status::OptimumFailureKind;
 
@@ -75,6 +77,8 @@ pub struct Optimum {
     /// `residual` and `certificate` are then its own; `control` stays the best relay,
     /// which only approaches it.
     pub singular: Option<SingularSolution>,
+    /// The second-order sufficient conditions (bang-bang optima only).
+    pub second_order: SecondOrder,
 }
 
 impl Optimum {
@@ -160,116 +164,6 @@ impl Optimum {
 /// How closely the tabulated singular torque of [`Optimum::control_data`] must reproduce
 /// the target (max over the state's components, by integration of its interpolant).
 pub const TABLE_AIM: f64 = 1e-7;
-
-/// Arc durations of both drives and the fixed first signs.
-#[derive(Debug, Clone, PartialEq)]
-struct Durations {
-    first: [i8; 2],
-    limits: [f64; 2],
-    d: [Vec<f64>; 2],
-}
-
-impl Durations {
-    fn from_relay(u: &Relay) -> Self {
-        let d = std::array::from_fn(|i| {
-            let mut prev = 0.0;
-            let mut out: Vec<f64> = u
-                .switches(i)
-                .iter()
-                .map(|&s| {
-                    let v = s - prev;
-                    prev = s;
-                    v
-                })
-                .collect();
-            out.push(u.t_final() - prev);
-            out
-        });
-        Self {
-            first: u.first_sign(),
-            limits: u.limits(),
-            d,
-        }
-    }
-
-    fn t_final(&self) -> f64 {
-        self.d[0].iter().sum()
-    }
-
-    fn len(&self) -> usize {
-        self.d[0].len() + self.d[1].len()
-    }
-
-    fn flat(&self) -> Vec<f64> {
-        self.d[0].iter().chain(&self.d[1]).copied().collect()
-    }
-
-    fn with_flat(&self, v: &[f64]) -> Self {
-        let n0 = self.d[0].len();
-        Self {
-            first: self.first,
-            limits: self.limits,
-            d: [v[..n0].to_vec(), v[n0..].to_vec()],
-        }
-    }
-
-    /// The relay: M2's switches clamped into `[0, T]` (the constraint `Σ d₂ = T` makes
-    /// that a no-op at feasible points).
-    fn relay(&self) -> Relay {
-        let t = self.t_final().max(0.0);
-        let switches = std::array::from_fn(|i| {
-            let mut acc = 0.0;
-            let n = self.d[i].len() - 1;
-            self.d[i][..n]
-                .iter()
-                .map(|v| {
-                    acc += v.max(0.0);
-                    acc.min(t)
-                })
-                .collect()
-        });
-        Relay::new(self.limits, self.first, switches, t).expect("ordered by construction")
-    }
-}
-
-/// Constraint values `c` (5) and Jacobian `J` (5 × n) at `dur`.
-fn constraints(
-    arm: &Arm,
-    e: &Endpoints,
-    dur: &Durations,
-    tol: Tolerance,
-) -> Result<(DVector<f64>, DMatrix<f64>), IntegrationError> {
-    let u = dur.relay();
-    let s = integrate::sensitivity(arm, e.x0(), &u, tol)?;
-    let xf = e.x_target();
-    let n0 = dur.d[0].len();
-    let n = dur.len();
-    let mut c = DVector::zeros(5);
-    for i in 0..4 {
-        c[i] = s.x_final[i] - xf[i];
-    }
-    c[4] = dur.d[0].iter().sum::<f64>() - dur.d[1].iter().sum::<f64>();
-    let mut j = DMatrix::zeros(5, n);
-    // ∂x(T)/∂d_{i,k} = Σ_{switches j ≥ k of drive i} ∂x/∂τ_{i,j} (+ ∂x/∂T for drive 1).
-    for drive in 0..2 {
-        let sw = &s.d_switch[drive];
-        let offset = if drive == 0 { 0 } else { n0 };
-        let arcs = dur.d[drive].len();
-        let mut acc: State = if drive == 0 { s.d_final_time } else { [0.0; 4] };
-        for k in (0..arcs).rev() {
-            if k < sw.len() {
-                for r in 0..4 {
-                    acc[r] += sw[k][r];
-                }
-            }
-            for r in 0..4 {
-                j[(r, offset + k)] = acc[r];
-            }
-            j[(4, offset + k)] = if drive == 0 { 1.0 } else { -1.0 };
-        }
-    }
-    Ok((c, j))
-}
 
 fn inf_norm(v: &DVector<f64>) -> f64 {
     v.iter().fold(0.0, |m, x| m.max(x.abs()))
@@ -562,6 +456,46 @@ pub fn optimize(
     start: &Relay,
     opts: &OptimumOptions,
 ) -> Result<Optimum, OptimumFailure> {
+    search(arm, e, start, opts, true)
+}
+
+/// The optimum `parent` of a neighbouring target, continued to `e`: a singular extremal
+/// by Newton on its own shooting unknowns (with its relay continued in its own structure,
+/// no needles), else, or where that fails, [`optimize`] from the parent's relay.
+pub fn continue_optimum(
+    arm: &Arm,
+    e: &Endpoints,
+    parent: &Optimum,
+    opts: &OptimumOptions,
+) -> Result<Optimum, OptimumFailure> {
+    if let Some(ps) = &parent.singular
+        && let Some(s) = continued_singular(arm, e, ps, opts)
+        && s.certificate.status == PmpStatus::Extremal
+        && s.residual <= opts.residual_tol
+    {
+        let own = OptimumOptions {
+            max_needles: 0,
+            ..*opts
+        };
+        let mut best = search(arm, e, &parent.control, &own, false)?;
+        if best.residual <= opts.residual_tol && s.control.t_final <= best.t_final + 1e-9 {
+            attach_singular(&mut best, s);
+            best.second_order = second_order_of(arm, e, &best, opts)?;
+            return Ok(best);
+        }
+    }
+    optimize(arm, e, &parent.control, opts)
+}
+
+/// [`optimize`]; with `singular`, a search that ends short in chattering is completed by
+/// the singular extremal.
+fn search(
+    arm: &Arm,
+    e: &Endpoints,
+    start: &Relay,
+    opts: &OptimumOptions,
+    singular: bool,
+) -> Result<Optimum, OptimumFailure> {
     let verify_tol = verification_tol(opts.tol);
     let aim = 1e-2 * opts.residual_tol;
     let xf = e.x_target();
@@ -578,6 +512,7 @@ pub fn optimize(
             iterations,
             note: None,
             singular: None,
+            second_order: SecondOrder::bare(SecondOrderStatus::NotApplicable, "not tested"),
         })
     };
     let start = normalized(start);
@@ -657,10 +592,33 @@ pub fn optimize(
         point = p;
     }
     best.iterations = iterations;
-    if !settled(&best) {
+    if singular && !settled(&best) {
         try_singular(arm, e, &mut best, opts);
     }
+    best.second_order = second_order_of(arm, e, &best, opts)?;
     Ok(best)
+}
+
+/// The second-order verdict on `best`: tested for certified bang-bang optima.
+fn second_order_of(
+    arm: &Arm,
+    e: &Endpoints,
+    best: &Optimum,
+    opts: &OptimumOptions,
+) -> Result<SecondOrder, IntegrationError> {
+    if best.singular.is_some() {
+        return Ok(SecondOrder::bare(
+            SecondOrderStatus::NotApplicable,
+            "a singular arc: the bang-bang sufficient conditions do not apply",
+        ));
+    }
+    if best.certificate.status != PmpStatus::Extremal || best.residual > opts.residual_tol {
+        return Ok(SecondOrder::bare(
+            SecondOrderStatus::NotApplicable,
+            "not a certified extremal (the first-order conditions fail)",
+        ));
+    }
+    second_order(arm, e, &best.control, &best.certificate.samples, opts)
 }
 
 /// Where the relay search ended short with switchings bunching up, solves for the
@@ -674,22 +632,28 @@ fn try_singular(arm: &Arm, e: &Endpoints, best: &mut Optimum, opts: &OptimumOpti
         && s.residual <= opts.residual_tol
         && s.control.t_final <= best.t_final + 1e-9;
     if ok {
-        let a = &s.control.arc;
-        best.note = Some(format!(
-            "singular arc of M{} on [{:.6}, {:.6}] (torque {:.4} … {:.4}); the best relay control, with {} switchings, approaches it with T = {:.9}",
-            a.drive,
-            a.t_entry,
-            a.t_exit,
-            a.torque_range[0],
-            a.torque_range[1],
-            best.control.switch_counts().iter().sum::<usize>(),
-            best.t_final
-        ));
-        best.t_final = s.control.t_final;
-        best.residual = s.residual;
-        best.certificate = s.certificate.clone();
-        best.singular = Some(s);
+        attach_singular(best, s);
     }
+}
+
+/// Reports the singular extremal `s` as `best`'s optimum (its relay control stays, as the
+/// best relay approach).
+fn attach_singular(best: &mut Optimum, s: SingularSolution) {
+    let a = &s.control.arc;
+    best.note = Some(format!(
+        "singular arc of M{} on [{:.6}, {:.6}] (torque {:.4} … {:.4}); the best relay control, with {} switchings, approaches it with T = {:.9}",
+        a.drive,
+        a.t_entry,
+        a.t_exit,
+        a.torque_range[0],
+        a.torque_range[1],
+        best.control.switch_counts().iter().sum::<usize>(),
+        best.t_final
+    ));
+    best.t_final = s.control.t_final;
+    best.residual = s.residual;
+    best.certificate = s.certificate.clone();
+    best.singular = Some(s);
 }
 
 /// Largest total number of switchings the search builds (beyond it, it stops).

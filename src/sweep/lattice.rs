@@ -6,9 +6,9 @@
 //! `E·(a/d)` are exactly antisymmetric (`a → −a` flips the sign bit only), the centre of an
 //! odd grid is exactly the start, and the edge is exactly `±E`.
 //!
-//! Every node has at most one *parent*: an inward neighbour (Chebyshev ring one smaller)
-//! in the same region, the one nearest to the straight line from the start through the
-//! node (exact integer geometry; ties go to edge neighbours, then to a fixed order). A
+//! Every node has at most one *parent*: an inward neighbour (Chebyshev ring one smaller),
+//! the one nearest to the straight line from the start through the node (exact integer
+//! geometry; ties go to the node's region, then to edge neighbours, then to a fixed order). A
 //! node's answer depends only on the chain of its parents back to a root (a node without
 //! one), so one target can be solved exactly as the sweep solves it by walking that chain.
 
@@ -146,11 +146,11 @@ impl Lattice {
             .filter(move |&c| !inside || self.contains(c))
     }
 
-    /// The parent of `node`: among its inward neighbours whose region equals `region`
-    /// (`region_of` classifies a node; `None` means not available), the one nearest to
-    /// the line from the start through `node` (ties: an edge neighbour, then the one to
-    /// the left of the line). `None` on the first ring or when no inward neighbour shares
-    /// the region.
+    /// The parent of `node` (in `region`): among its classified inward neighbours other
+    /// than the start (`region_of` classifies a node; `None` means not available), the one
+    /// nearest to the line from the start through `node` (ties: one in `region`, then an
+    /// edge neighbour, then the one to the left of the line). Every mode is carried from
+    /// the parent, so the parent may lie across Φ0. `None` on the first ring.
     pub fn parent(
         &self,
         node: Node,
@@ -161,20 +161,24 @@ impl Lattice {
         if r <= self.first_ring() {
             return None;
         }
-        let mut best: Option<((i64, bool, bool), Node)> = None;
+        let mut best: Option<((i64, bool, bool, bool), Node)> = None;
         for &(da, db) in &STEPS {
             let c = Node {
                 a: node.a + da,
                 b: node.b + db,
             };
-            if c.ring() != r - 2 || region_of(c) != Some(region) {
+            let Some(rc) = region_of(c) else {
+                continue;
+            };
+            if c.ring() != r - 2 || rc == Region::Start {
                 continue;
             }
             // Twice the area of the triangle (0, c, node): the distance to the line, scaled.
-            // Ties (on the axes) go to edge neighbours, then to the left of the line; both
-            // keys are unchanged by the central symmetry, so mirrored targets mirror.
+            // Ties go to the same region, then to edge neighbours, then to the left of the
+            // line; the keys are unchanged by the central symmetry, so mirrored targets
+            // mirror.
             let cross = c.a * node.b - c.b * node.a;
-            let key = (cross.abs(), da != 0 && db != 0, cross > 0);
+            let key = (cross.abs(), rc != region, da != 0 && db != 0, cross > 0);
             if best.is_none_or(|(k, _)| key < k) {
                 best = Some((key, c));
             }

@@ -2,7 +2,8 @@
 //! box `start + [−E, E]²` classified and solved, in parallel.
 //!
 //! Each node is solved by [`crate::three_switch::strategy::solve_target`] from its parent in
-//! the continuation tree of [`Lattice`] (one inward neighbour in the same region), and is
+//! the continuation tree of [`Lattice`] (the inward neighbour nearest to the ray from the
+//! start), and is
 //! scheduled as soon as its parent is done. A node reads nothing but its parent, so the
 //! result does not depend on the number of threads, and one target can be solved exactly
 //! as the sweep solves it by walking its chain of parents (what `solve` does).
@@ -215,8 +216,8 @@ pub(crate) fn repair_at<'a>(
     let nbs: Vec<strategy::Neighbour> = lattice
         .neighbours(node)
         .filter_map(|c| {
-            let (r, a) = answer_of(c)?;
-            (r == own.region).then(|| strategy::Neighbour {
+            let (_, a) = answer_of(c)?;
+            Some(strategy::Neighbour {
                 target: lattice.target(c),
                 answer: a,
             })

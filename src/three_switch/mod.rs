@@ -125,6 +125,10 @@ pub enum SolveFailure {
         /// The re-simulated residual.
         residual: f64,
     },
+    /// Not tried: a mode outside the region's kind is only continued from the parent's
+    /// solution (or discovered from the closed form where there is no parent).
+    #[error("not tried: the parent has no solution of this mode to continue")]
+    NotPropagated,
 }
 
 impl SolveFailure {
@@ -139,6 +143,7 @@ impl SolveFailure {
             }
             SolveFailure::Integration(_) => SolveStatus::IntegrationFailed,
             SolveFailure::Verification { .. } => SolveStatus::VerificationFailed,
+            SolveFailure::NotPropagated => SolveStatus::NotPropagated,
         }
     }
 }
@@ -221,8 +226,6 @@ pub struct Answer {
     pub candidates: Vec<Candidate>,
     /// Index into `candidates` of the fastest converged solution.
     pub best: Option<usize>,
-    /// True when the region's kind had no solution and the other kind was used.
-    pub fell_back: bool,
 }
 
 impl Answer {
@@ -242,7 +245,6 @@ impl Answer {
                 }),
             }],
             best: Some(0),
-            fell_back: false,
         }
     }
 
@@ -312,18 +314,29 @@ impl Answer {
             .and_then(|i| self.candidates[i].outcome.as_ref().ok())
     }
 
-    /// The fastest converged solution of the other β of the same kind and α (the
-    /// alternative).
+    /// True when the fastest solution is of the kind the region calls for (`None` without
+    /// a solution, and at the start).
+    pub fn of_region_kind(&self) -> Option<bool> {
+        let kind = self.region.kind()?;
+        Some(self.best()?.mode.kind == kind)
+    }
+
+    /// The fastest converged solution of the other β than the best's, of any kind and α
+    /// (the alternative); the first of equal T, in the order of `candidates`.
     pub fn alternative(&self) -> Option<&ModeSolution> {
         let best = self.best()?;
-        self.candidates
+        let others = self
+            .candidates
             .iter()
             .filter_map(|c| c.outcome.as_ref().ok())
-            .find(|s| {
-                s.mode.kind == best.mode.kind
-                    && s.mode.alpha == best.mode.alpha
-                    && s.mode.beta != best.mode.beta
-            })
+            .filter(|s| s.mode.beta != best.mode.beta);
+        let t_min = others
+            .clone()
+            .map(|s| s.times.t_final)
+            .min_by(f64::total_cmp)?;
+        others
+            .into_iter()
+            .find(|s| s.times.t_final <= t_min + T_TIE * t_min.max(1.0))
     }
 }
 

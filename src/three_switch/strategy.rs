@@ -1,14 +1,17 @@
 //! Which seeds and modes a target gets: one rule for a node of the sweep and for
 //! `solve`, so that both give the same answer.
 //!
-//! A target is solved in the modes of its region's kind (both β). Each mode starts from
-//! the parent's solution of that mode (continued along the straight path from the
-//! parent's target); where that fails or the parent has none, the target *discovers* a
-//! solution from its own seeds: the closed form of section 2 for the frozen mass matrix,
-//! then the nearest point of a bounding branch of Φ0 (a degenerate three-switch solution),
-//! then continuation in `l` from `l = 0`. If no mode of the region's kind converges, the
-//! four modes of the other kind are tried the same way; if still none, the multi-start
-//! grid. The fastest solution is reported (the first of equal T).
+//! A target is solved in all eight modes (3.1), the region's kind (both β) first. A mode
+//! of the region's kind starts from the parent's solution of that mode (continued along
+//! the straight path from the parent's target); where that fails or the parent has none,
+//! the target *discovers* a solution from its own seeds: the closed form of section 2
+//! for the frozen mass matrix, then the nearest point of a bounding branch of Φ0 (a
+//! degenerate three-switch solution), then continuation in `l` from `l = 0`. The six other
+//! modes are continued from the parent's solution (from the closed form where there is
+//! no parent); where no mode
+//! converged so, the other kind gets the full discovery, and then the multi-start grid.
+//! The fastest solution of all modes is reported (the first of equal T): the region says
+//! which kind the paper's construction calls for, not which is faster.
 
 use super::solver::{continuation_in_l, multistart_any, solve_from_seeds};
 use super::{Answer, Candidate, ModeSolution, Seed, SolveFailure, SolverOptions};
@@ -101,31 +104,70 @@ fn solve_target_within(
             outcome: solve_mode(ctx, &e, region, mode, parent),
         })
         .collect();
-    let mut fell_back = false;
+    for mode in other_modes(region) {
+        candidates.push(Candidate {
+            mode,
+            outcome: solve_other_mode(ctx, &e, mode, parent),
+        });
+    }
+    let kind = region.kind().expect("not the start");
     if candidates.iter().all(|c| c.outcome.is_err()) {
-        let kind = region.kind().expect("not the start").other();
-        for mode in Mode::all().into_iter().filter(|m| m.kind == kind) {
-            let outcome = solve_mode(ctx, &e, region, mode, parent);
-            fell_back |= outcome.is_ok();
-            candidates.push(Candidate { mode, outcome });
+        for c in candidates.iter_mut().filter(|c| c.mode.kind != kind) {
+            c.outcome = solve_mode(ctx, &e, region, c.mode, parent);
         }
     }
     if ctx.opts.multistart && candidates.iter().all(|c| c.outcome.is_err()) {
         let modes: Vec<Mode> = candidates.iter().map(|c| c.mode).collect();
         if let Some((i, s)) = multistart_any(ctx.arm, &e, &modes, ctx.opts) {
             candidates[i].outcome = Ok(s);
-            fell_back = candidates[i].mode.kind != region.kind().expect("not the start");
         }
     }
     let mut answer = Answer {
         region,
         candidates,
         best: None,
-        fell_back,
     };
     answer.recompute_best();
-    answer.fell_back &= answer.best.is_some();
     answer
+}
+
+/// The six modes other than the region's, in the order they are tried (and win ties):
+/// the other kind with the region's α, then with the other α, then the region's kind with
+/// the other α; β = 0 before β = 1.
+pub fn other_modes(region: Region) -> Vec<Mode> {
+    let Some(kind) = region.kind() else {
+        return Vec::new();
+    };
+    let alpha = region.modes()[0].alpha;
+    [
+        (kind.other(), alpha),
+        (kind.other(), 1 - alpha),
+        (kind, 1 - alpha),
+    ]
+    .into_iter()
+    .flat_map(|(k, a)| [Mode::new(k, a, 0), Mode::new(k, a, 1)])
+    .collect()
+}
+
+/// A mode of the other kind or α: from the parent's solution; at a target without a
+/// parent from the closed form of section 2 (no boundary seeds, no continuation in `l`).
+fn solve_other_mode(
+    ctx: &Context,
+    e: &Endpoints,
+    mode: Mode,
+    parent: Option<Parent>,
+) -> Result<ModeSolution, SolveFailure> {
+    let direct = SolverOptions {
+        continuation: false,
+        multistart: false,
+        ..*ctx.opts
+    };
+    let seed = match parent.and_then(|p| p.answer.solution(mode).map(|s| (p.target, s))) {
+        Some((t, s)) => Seed::from_solution(t, s),
+        None if parent.is_some() => return Err(SolveFailure::NotPropagated),
+        None => Seed::guess(e.target, linear::frozen_guess(ctx.arm, e, mode)),
+    };
+    solve_from_seeds(ctx.arm, e, mode, &[seed], &direct)
 }
 
 /// One mode: from the parent's solution, else from the target's own seeds.
@@ -342,9 +384,6 @@ fn repaired_within(
     }
     changed.then(|| {
         out.recompute_best();
-        out.fell_back = out
-            .best()
-            .is_some_and(|b| Some(b.mode.kind) != out.region.kind());
         out
     })
 }

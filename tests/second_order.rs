@@ -1,0 +1,149 @@
+//! Second-order sufficient conditions: the verdicts on the paper's example and Luus's
+//! two-link arm, and the reduced Hessian against an independent measurement: T along a
+//! feasible curve through the optimum, restored by Gauss–Newton with finite-difference
+//! Jacobians of the end state (no variational equations, no Hessian).
+
+use nalgebra::{DMatrix, DVector};
+use regionmap::control::Relay;
+use regionmap::integrate::{self, Tolerance};
+use regionmap::io::read_params;
+use regionmap::model::{Arm, Endpoints};
+use regionmap::optimal::Optimum;
+use regionmap::pipeline::Problem;
+use regionmap::status::SecondOrderStatus;
+
+fn optimum(problem: &Problem, target: [f64; 2]) -> (Endpoints, Optimum) {
+    let t = problem.solve_optimal(target).unwrap();
+    let o = t.analysis.unwrap().optimum.unwrap();
+    (t.endpoints, o)
+}
+
+#[test]
+fn the_papers_example_and_luuss_arm_are_strict_local_minima() {
+    let problem = Problem::builder().build().unwrap();
+    let (_, o) = optimum(&problem, [1.0, 2.0]);
+    assert_eq!(o.second_order.status, SecondOrderStatus::StrictLocalMinimum);
+    assert_eq!(o.second_order.null_dimension, Some(0));
+
+    let si = read_params(std::path::Path::new("tests/data/luus-twolinkarm.toml")).unwrap();
+    let problem = Problem::builder().si(si).start([0.0, 0.5]).build().unwrap();
+    let (_, o) = optimum(&problem, [0.522, 1.022]);
+    assert_eq!(
+        o.second_order.status,
+        SecondOrderStatus::StrictLocalMinimum,
+        "{}",
+        o.second_order.reason
+    );
+    assert_eq!(o.control.switch_counts(), [1, 2]);
+}
+
+/// Arc durations (M1's, then M2's) of a relay.
+fn durations(u: &Relay) -> Vec<f64> {
+    let mut out = Vec::new();
+    for d in 0..2 {
+        let mut prev = 0.0;
+        for &s in u.switches(d) {
+            out.push(s - prev);
+            prev = s;
+        }
+        out.push(u.t_final() - prev);
+    }
+    out
+}
+
+fn relay_of(u: &Relay, d: &[f64]) -> Relay {
+    let n0 = u.switches(0).len() + 1;
+    let t: f64 = d[..n0].iter().sum();
+    let cum = |xs: &[f64]| {
+        let mut acc = 0.0;
+        xs[..xs.len() - 1]
+            .iter()
+            .map(|v| {
+                acc += v;
+                acc.min(t)
+            })
+            .collect::<Vec<f64>>()
+    };
+    Relay::new(
+        u.limits(),
+        u.first_sign(),
+        [cum(&d[..n0]), cum(&d[n0..])],
+        t,
+    )
+    .unwrap()
+}
+
+/// The five constraints: end state minus target, and `Σ d₁ − Σ d₂`.
+fn c_of(arm: &Arm, e: &Endpoints, u: &Relay, d: &[f64]) -> DVector<f64> {
+    let tol = Tolerance::uniform(1e-13);
+    let r = relay_of(u, d);
+    let x = integrate::final_state(arm, e.x0(), &r, tol).unwrap();
+    let xf = e.x_target();
+    let n0 = u.switches(0).len() + 1;
+    let mut c = DVector::zeros(5);
+    for i in 0..4 {
+        c[i] = x[i] - xf[i];
+    }
+    c[4] = d[..n0].iter().sum::<f64>() - d[n0..].iter().sum::<f64>();
+    c
+}
+
+/// Gauss–Newton (minimum-norm steps, central-difference Jacobian) back onto `c = 0`.
+fn restore(arm: &Arm, e: &Endpoints, u: &Relay, d0: &[f64]) -> Vec<f64> {
+    let mut d = d0.to_vec();
+    for _ in 0..20 {
+        let c = c_of(arm, e, u, &d);
+        if c.amax() < 1e-13 {
+            break;
+        }
+        let h = 1e-6;
+        let j = DMatrix::from_fn(5, d.len(), |r, k| {
+            let mut p = d.clone();
+            let mut m = d.clone();
+            p[k] += h;
+            m[k] -= h;
+            (c_of(arm, e, u, &p)[r] - c_of(arm, e, u, &m)[r]) / (2.0 * h)
+        });
+        let step = j.pseudo_inverse(1e-12).unwrap() * (-c);
+        for (v, s) in d.iter_mut().zip(step.iter()) {
+            *v += s;
+        }
+    }
+    d
+}
+
+#[test]
+fn the_reduced_hessian_predicts_t_along_a_feasible_curve() {
+    // NOTES: l = 0.5, target (1, 2): the optimum switches twice on each drive (six arcs,
+    // five constraints: a null space of dimension 1).
+    let arm = Arm::paper().with_l(0.5).unwrap();
+    let problem = Problem::builder().arm(arm).build().unwrap();
+    let (e, o) = optimum(&problem, [1.0, 2.0]);
+    let so = &o.second_order;
+    assert_eq!(
+        so.status,
+        SecondOrderStatus::StrictLocalMinimum,
+        "{}",
+        so.reason
+    );
+    assert_eq!(so.null_dimension, Some(1));
+    let lam = so.min_eigenvalue.unwrap();
+    let v = so.direction.clone().unwrap();
+    let d0 = durations(&o.control);
+    let n0 = o.control.switches(0).len() + 1;
+    let t_of = |d: &[f64]| d[..n0].iter().sum::<f64>();
+    let t0 = t_of(&restore(&arm, &e, &o.control, &d0));
+    for eps in [2e-3, 1e-3] {
+        let moved = |s: f64| -> f64 {
+            let d: Vec<f64> = d0.iter().zip(&v).map(|(a, b)| a + s * eps * b).collect();
+            t_of(&restore(&arm, &e, &o.control, &d))
+        };
+        // T(ε) + T(−ε) − 2 T(0) = λ ε² + O(ε⁴).
+        let measured = (moved(1.0) + moved(-1.0) - 2.0 * t0) / (eps * eps);
+        println!("eps {eps:.0e}: measured {measured:.6}, reduced Hessian {lam:.6}");
+        assert!(
+            (measured - lam).abs() <= 1e-3 * lam.abs(),
+            "measured {measured}, Hessian {lam}"
+        );
+    }
+}
