@@ -22,6 +22,9 @@ import tempfile
 import time
 
 COMMANDS = [
+    ("sweep 31x31, l = 0.5", ["sweep", "--l", "0.5", "--grid", "31", "--csv", "{d}/s.csv", "--no-progress"]),
+    ("sweep --optimal 31x31", ["sweep", "--optimal", "--l", "0.5", "--grid", "31", "--csv", "{d}/o.csv",
+                               "--no-progress"]),
     ("default map, l = 0.2", ["--l", "0.2", "--out", "{d}/fig2.svg", "--no-progress"]),
     ("default map, l = 0.5", ["--l", "0.5", "--out", "{d}/fig2.svg", "--no-progress"]),
     ("solve --target 1,2", ["solve", "--target", "1,2"]),
@@ -59,6 +62,7 @@ def main():
 
 def optimal_random(bins, specs, seed):
     for b in bins:
+        every = []
         for spec in specs:
             l, count = spec.split("=")
             rng = random.Random(seed)
@@ -72,8 +76,11 @@ def optimal_random(bins, specs, seed):
                 ts.append(time.perf_counter() - t)
                 if out.returncode != 0:
                     raise SystemExit(f"{cmd} failed: {out.stderr.decode()}")
+            every += ts
             print(f"solve --optimal, l = {l}, {count} random targets  {os.path.relpath(b):<30} "
                   f"median {statistics.median(ts):.4f} s (min {min(ts):.4f}, max {max(ts):.4f})")
+        print(f"solve --optimal, all {len(every)} targets  {os.path.relpath(b):<30} "
+              f"median {statistics.median(every):.4f} s")
 
 
 if __name__ == "__main__":
