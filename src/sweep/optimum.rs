@@ -13,10 +13,10 @@
 //! to the node's children.
 
 use super::{Sweep, over_tree, parents};
-use crate::control::Relay;
+use crate::control::{Control, Relay};
 use crate::integrate::IntegrationError;
 use crate::model::{Arm, Endpoints};
-use crate::optimal::{self, Analysis, CARRIED, Optimum, OptimumOptions};
+use crate::optimal::{self, Analysis, CARRIED, Optimum, OptimumFailure, OptimumOptions};
 use crate::region::RegionMap;
 use crate::three_switch::{Answer, T_TIE};
 
@@ -94,106 +94,119 @@ fn analyse_within(
         .relay(arm, best.times)
         .expect("a solution's times are feasible");
     let pmp = optimal::certify(arm, e, &u, &opts.certify)?;
-    let mut found: Vec<Optimum> = Vec::new();
-    let has_structure = |found: &[Optimum], s: &crate::control::Structure| {
-        found
-            .iter()
-            .any(|f| f.certificate.status.is_certified() && f.structure() == *s)
-    };
-    // The parent's optima, continued here (the others unless one of their structure is
-    // certified here already).
-    let mut first_failure = None;
-    let in_structure = OptimumOptions {
-        max_needles: 0,
-        ..*opts
-    };
-    if let Some(p) = parent {
-        let mut carried: Vec<&Relay> = Vec::new();
-        if let Ok(o) = &p.optimum {
-            carried.push(&o.control);
+    let mut found = parent.map_or_else(Vec::new, |p| from_parent(arm, e, p, opts));
+    // The fastest three-switch control, unless a certified optimum is faster or has its
+    // structure.
+    let mut own = None;
+    if best.times.t_final <= PROMISING * bar(&found) && !has_structure(&found, &u) {
+        let o = optimal::optimize(arm, e, &u, opts);
+        if let Ok(o) = &o {
+            keep(&mut found, o.clone(), opts);
         }
-        carried.extend(p.others.iter());
-        for (i, c) in carried.into_iter().enumerate() {
-            let s = crate::control::Control::from_relay(c).structure();
-            if i > 0 && has_structure(&found, &s) {
-                continue;
-            }
-            // The others only in their own structure (no needles): kept where they
-            // stay certified.
-            let o = if i == 0 {
-                optimal::continue_optimum(arm, e, p.optimum.as_ref().expect("the best"), opts)
-            } else {
-                optimal::optimize(arm, e, c, &in_structure)
-            };
-            if let Ok(o) = o
-                && (i == 0 || o.certificate.status.is_certified())
-            {
-                keep(&mut found, o, opts);
-            }
-        }
+        own = Some(o);
     }
-    // The fastest three-switch control, unless a certified optimum is already faster by
-    // more than the margin.
-    let bar = |found: &[Optimum]| {
-        found
-            .iter()
-            .filter(|o| o.certificate.status.is_certified())
-            .map(|o| o.t_final)
-            .fold(f64::INFINITY, f64::min)
-    };
-    let structure_of =
-        |r: &Relay| crate::control::Control::from_relay(&optimal::normalized(r)).structure();
-    if best.times.t_final <= PROMISING * bar(&found) && !has_structure(&found, &structure_of(&u)) {
-        match optimal::optimize(arm, e, &u, opts) {
-            Ok(o) => keep(&mut found, o, opts),
-            Err(err) => first_failure = Some(err),
-        }
-    }
-    // Every other three-switch solution that is nearly as fast as the best optimum so far.
+    // Every other three-switch solution under the same rule.
     for (t, start) in three_switch_starts(arm, answer, &u) {
         if t > PROMISING * bar(&found) {
             break;
         }
-        if has_structure(&found, &structure_of(&start)) {
+        if has_structure(&found, &start) {
             continue;
         }
         if let Ok(o) = optimal::optimize(arm, e, &start, opts) {
             keep(&mut found, o, opts);
         }
     }
-    // Fastest first (the first found of equal T).
-    found.sort_by(|x, y| {
-        let tie = (x.t_final - y.t_final).abs() <= 1e-10 * x.t_final.max(1.0);
-        if tie {
-            std::cmp::Ordering::Equal
-        } else {
-            x.t_final.total_cmp(&y.t_final)
-        }
-    });
-    let extremals_found = found
-        .iter()
-        .filter(|o| o.certificate.status.is_certified())
-        .count();
-    let mut rest = found.into_iter();
-    let optimum = match rest.next() {
-        Some(o) => Ok(o),
-        None => Err(
-            first_failure.unwrap_or(optimal::OptimumFailure::Restoration {
-                residual: f64::INFINITY,
-            }),
-        ),
+    let (optimum, extremals_found, others) = pick(found);
+    // Nothing usable: the own search's failure, or its residual as a named failure.
+    let unusable = |r: Result<Optimum, OptimumFailure>| {
+        r.and_then(|o| {
+            Err(OptimumFailure::Restoration {
+                residual: o.residual,
+            })
+        })
     };
-    let a = Analysis {
+    let optimum = match (optimum, own) {
+        (Some(o), _) => Ok(o),
+        (None, Some(r)) => unusable(r),
+        (None, None) => unusable(optimal::optimize(arm, e, &u, opts)),
+    };
+    Ok(Analysis {
         pmp,
         optimum,
         extremals_found,
-        others: rest
-            .filter(|o| o.certificate.status.is_certified())
-            .take(CARRIED)
-            .map(|o| o.control)
-            .collect(),
+        others,
+    })
+}
+
+/// The parent's optima continued to `e`: its best by [`optimal::continue_optimum`], the
+/// others in their own structure (no needles), kept where they stay certified and no
+/// optimum of their structure is certified here already.
+fn from_parent(arm: &Arm, e: &Endpoints, p: &Analysis, opts: &OptimumOptions) -> Vec<Optimum> {
+    let mut found = Vec::new();
+    if let Ok(po) = &p.optimum
+        && let Ok(o) = optimal::continue_optimum(arm, e, po, opts)
+    {
+        keep(&mut found, o, opts);
+    }
+    let in_structure = OptimumOptions {
+        max_needles: 0,
+        ..*opts
     };
-    Ok(a)
+    for c in &p.others {
+        if has_structure(&found, c) {
+            continue;
+        }
+        if let Ok(o) = optimal::optimize(arm, e, c, &in_structure)
+            && o.certificate.status.is_certified()
+        {
+            keep(&mut found, o, opts);
+        }
+    }
+    found
+}
+
+/// T of the fastest certified optimum in `found` (infinite without one).
+fn bar(found: &[Optimum]) -> f64 {
+    found
+        .iter()
+        .filter(|o| o.certificate.status.is_certified())
+        .map(|o| o.t_final)
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// True when a certified optimum in `found` has the structure of relay `r`.
+fn has_structure(found: &[Optimum], r: &Relay) -> bool {
+    let s = Control::from_relay(&optimal::normalized(r)).structure();
+    found
+        .iter()
+        .any(|f| f.certificate.status.is_certified() && f.structure() == s)
+}
+
+/// The reported optimum (the first found of those within 1e-10 of the fastest T), the
+/// number of certified extremals, and the other certified ones, fastest first (at most
+/// [`CARRIED`]).
+fn pick(found: Vec<Optimum>) -> (Option<Optimum>, usize, Vec<Relay>) {
+    let extremals = found
+        .iter()
+        .filter(|o| o.certificate.status.is_certified())
+        .count();
+    let t_min = found
+        .iter()
+        .map(|o| o.t_final)
+        .fold(f64::INFINITY, f64::min);
+    let Some(i) = found
+        .iter()
+        .position(|o| o.t_final <= t_min + 1e-10 * t_min.max(1.0))
+    else {
+        return (None, extremals, Vec::new());
+    };
+    let mut rest = found;
+    let best = rest.remove(i);
+    rest.retain(|o| o.certificate.status.is_certified());
+    rest.sort_by(|x, y| x.t_final.total_cmp(&y.t_final));
+    let others = rest.into_iter().take(CARRIED).map(|o| o.control).collect();
+    (Some(best), extremals, others)
 }
 
 /// Adds the maximum-principle analysis to every solved point of `sweep` (not the start),
