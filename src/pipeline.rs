@@ -21,7 +21,7 @@ use crate::control::{Control, Relay};
 use crate::error::{OptionError, count_in_range, in_range};
 use crate::integrate::{self, IntegrationError, Sample, Tolerance};
 use crate::model::{Arm, Endpoints, ModelError, Scale, SiArm};
-use crate::optimal::{Analysis, OptimumOptions};
+use crate::optimal::{Analysis, OptimumOptions, Starts};
 pub use crate::progress::{Phase, Progress, Silent};
 use crate::region::{MapError, RegionMap};
 use crate::sweep::{self, Lattice, Replay, Sweep, SweepOptions};
@@ -42,6 +42,8 @@ pub struct Options {
     /// Half-width E of the box `start + [−E, E]²` (positive, at most [`EXTENT_MAX`] = 4π;
     /// default 2π).
     pub extent: f64,
+    /// Which three-switch solutions the optimum search starts from (`--starts`).
+    pub starts: Starts,
 }
 
 impl Default for Options {
@@ -51,6 +53,7 @@ impl Default for Options {
             max_iter: 60,
             grid: 101,
             extent: 2.0 * std::f64::consts::PI,
+            starts: Starts::Faster,
         }
     }
 }
@@ -185,6 +188,12 @@ impl ProblemBuilder {
     /// The iteration limit of one Levenberg–Marquardt run.
     pub fn max_iter(mut self, max_iter: usize) -> Self {
         self.options.max_iter = max_iter;
+        self
+    }
+
+    /// Sets which three-switch solutions the optimum search starts from.
+    pub fn starts(mut self, starts: Starts) -> Self {
+        self.options.starts = starts;
         self
     }
 
@@ -393,7 +402,10 @@ impl Problem {
 
     /// Options of the certificate and the optimum search.
     pub fn optimum_options(&self) -> OptimumOptions {
-        OptimumOptions::at_tol(self.tolerance())
+        OptimumOptions {
+            starts: self.options.starts,
+            ..OptimumOptions::at_tol(self.tolerance())
+        }
     }
 
     fn trace_options(&self, extent: f64) -> TraceOptions {

@@ -246,3 +246,18 @@ fn no_solution_exits_1_with_status_and_candidates() {
         assert!(c.get("T").is_none());
     }
 }
+
+#[test]
+fn starts_needs_optimal_and_a_known_value() {
+    for args in [
+        &["solve", "--target", "1,2", "--starts", "all"][..],
+        &["solve", "--target", "1,2", "--optimal", "--starts", "some"][..],
+    ] {
+        let out = run(args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains("--starts"),
+            "{args:?}"
+        );
+    }
+}

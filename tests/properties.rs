@@ -50,7 +50,7 @@ proptest! {
     fn option_validation_accepts_exactly_its_rules(
         tol in any_f64(), grid in 0usize..3000, extent in any_f64(), max_iter in 0usize..2000
     ) {
-        let o = Options { tol, grid, extent, max_iter };
+        let o = Options { tol, grid, extent, max_iter, ..Options::default() };
         let rules = (1e-14..=1e-9).contains(&tol)
             && (2..=2001).contains(&grid)
             && (f64::MIN_POSITIVE..=4.0 * std::f64::consts::PI).contains(&extent)

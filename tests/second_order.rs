@@ -147,3 +147,24 @@ fn the_reduced_hessian_predicts_t_along_a_feasible_curve() {
         );
     }
 }
+
+#[test]
+fn starting_from_every_three_switch_solution_finds_what_direct_transcription_found() {
+    // docs/compare-dt-150-targets.txt: at l = 0.5, (−3.35416, −3.382031), IPOPT from zero
+    // torques reached T_DT = 2.650862 (M1 +−+, M2 −+−); the default search stops at a
+    // slower extremal (M1 −+−, M2 +−+), the thorough one must not be slower than T_DT.
+    let arm = Arm::paper().with_l(0.5).unwrap();
+    let target = [-3.35416, -3.382031];
+    let all = Problem::builder()
+        .arm(arm)
+        .starts(regionmap::optimal::Starts::All)
+        .build()
+        .unwrap();
+    let (_, o) = optimum(&all, target);
+    assert!(o.t_final <= 2.650862 + 1e-6, "{}", o.t_final);
+    assert_eq!(o.first_sign(), [1, -1]);
+    assert_eq!(o.second_order.status, SecondOrderStatus::StrictLocalMinimum);
+    let default = Problem::builder().arm(arm).build().unwrap();
+    let (_, d) = optimum(&default, target);
+    assert!(o.t_final <= d.t_final + 1e-12);
+}

@@ -228,11 +228,35 @@ pub fn optimal_t(t: &crate::pipeline::TargetAnswer) -> Result<f64, CliError> {
 
 /// The validated problem of the model and grid options (the params file read once).
 pub fn problem(m: &ModelArgs, g: &GridArgs, max_iter: usize) -> Result<Problem, CliError> {
+    problem_with(m, g, max_iter, StartsArg::Faster)
+}
+
+/// Which three-switch solutions the optimum search starts from (`--starts`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum StartsArg {
+    /// Those faster than the best certified optimum so far (the default).
+    #[default]
+    Faster,
+    /// All of them: about 5× the time, the most thorough answer.
+    All,
+}
+
+/// [`problem`] with the optimum search's `starts`.
+pub fn problem_with(
+    m: &ModelArgs,
+    g: &GridArgs,
+    max_iter: usize,
+    starts: StartsArg,
+) -> Result<Problem, CliError> {
     let options = Options {
         tol: m.tol,
         max_iter,
         grid: g.grid,
         extent: g.extent,
+        starts: match starts {
+            StartsArg::Faster => crate::optimal::Starts::Faster,
+            StartsArg::All => crate::optimal::Starts::All,
+        },
     };
     let builder = Problem::builder().start(m.from).options(options);
     let builder = match &m.params {

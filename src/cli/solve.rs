@@ -2,7 +2,7 @@
 
 use clap::Args;
 
-use super::args::{GridArgs, ModelArgs, answer, number, parse_pair, problem};
+use super::args::{GridArgs, ModelArgs, StartsArg, answer, number, parse_pair, problem_with};
 use super::text::{describe, describe_analysis};
 use super::{CliError, EXIT_NO_SOLUTION};
 use crate::io;
@@ -22,11 +22,18 @@ pub struct SolveArgs {
     /// Iteration limit of each Levenberg–Marquardt run, 0 to 1000 (0 disables solving).
     #[arg(value_parser = number::<usize>, long, default_value_t = 60)]
     pub max_iter: usize,
-    /// Also certify the answer with the maximum principle and search a faster control
-    /// (any number of switchings, singular arcs) locally from it and from its lattice
-    /// parent's optimum; the optimum found carries its own certificate.
+    /// Also certify the answer with the maximum principle and search the fastest control
+    /// (any number of switchings, singular arcs) by continuation from the start along the
+    /// lattice: from the parent's optima and from the three-switch solutions of all eight
+    /// modes (see --starts); the optimum found carries its own first- and second-order
+    /// verdicts.
     #[arg(long)]
     pub optimal: bool,
+    /// With --optimal: which three-switch solutions the search starts from at each node,
+    /// `faster` (than the best certified optimum so far; the default) or `all` (about 5×
+    /// the time, the most thorough answer).
+    #[arg(long, value_enum, default_value_t = StartsArg::Faster)]
+    pub starts: StartsArg,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -34,12 +41,17 @@ pub struct SolveArgs {
 
 /// Runs `solve`.
 pub fn run(a: &SolveArgs) -> Result<u8, CliError> {
-    let p = problem(&a.model, &a.grid, a.max_iter)?;
+    let p = problem_with(&a.model, &a.grid, a.max_iter, a.starts)?;
     if a.max_iter > 1000 {
         return Err(CliError::usage(format!(
             "--max-iter = {}: must be at most 1000",
             a.max_iter
         )));
+    }
+    if a.starts != StartsArg::Faster && !a.optimal {
+        return Err(CliError::usage(
+            "--starts: needs --optimal (it chooses where the optimum search starts)",
+        ));
     }
     let t = answer(&p, a.target, a.optimal)?;
     if a.json {

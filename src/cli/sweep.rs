@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::args::{AngleFigureArgs, GridArgs, ModelArgs, problem};
+use super::args::{AngleFigureArgs, GridArgs, ModelArgs, StartsArg, problem_with};
 use super::files::{Outputs, render_error};
 use super::progress::Bars;
 use super::text::{optimal_summary, summary};
@@ -52,6 +52,11 @@ pub struct SweepArgs {
     /// gap, T_opt_pmp_status, T_opt_singular_arcs, T_opt_structure, T_opt_second_order).
     #[arg(long)]
     pub optimal: bool,
+    /// With --optimal: which three-switch solutions the search starts from at each node,
+    /// `faster` (than the best certified optimum so far; the default) or `all` (about 5×
+    /// the time).
+    #[arg(long, value_enum, default_value_t = StartsArg::Faster)]
+    pub starts: StartsArg,
     /// The grid.
     #[command(flatten)]
     pub grid: GridArgs,
@@ -66,7 +71,7 @@ pub struct SweepArgs {
 /// Runs `sweep`.
 pub fn run(a: &SweepArgs) -> Result<u8, CliError> {
     let clock = std::time::Instant::now();
-    let p = problem(&a.model, &a.grid, 60)?;
+    let p = problem_with(&a.model, &a.grid, 60, a.starts)?;
     let mut outputs = Outputs::new();
     outputs.plan("--csv", &a.csv)?;
     let format = match &a.out {
@@ -80,6 +85,11 @@ pub fn run(a: &SweepArgs) -> Result<u8, CliError> {
     if a.color_by.is_some() && a.out.is_none() {
         return Err(CliError::usage(
             "--color-by: there is no map to colour without --out",
+        ));
+    }
+    if a.starts != StartsArg::Faster && !a.optimal {
+        return Err(CliError::usage(
+            "--starts: needs --optimal (it chooses where the optimum search starts)",
         ));
     }
     if color_by != ColorBy::T && !a.optimal {

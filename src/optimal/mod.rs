@@ -15,7 +15,7 @@ mod sto;
 mod switching;
 
 pub use certificate::{Certificate, CostateSample, PmpStatus, certify, normalized};
-pub use options::{CertifyOptions, OptimumOptions};
+pub use options::{CertifyOptions, OptimumOptions, Starts};
 pub use second_order::{EIGEN_TOL, STRICT_MARGIN, SecondOrder, second_order, strict_bang_bang};
 pub use singular::{
     SingularArc, SingularControl, SingularSolution, continued_singular, singular_extremal,

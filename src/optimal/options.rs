@@ -65,6 +65,19 @@ impl CertifyOptions {
     }
 }
 
+/// Which three-switch solutions of a target the optimum search starts from, besides the
+/// continued optima of its parent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Starts {
+    /// Those faster than the fastest certified optimum found so far (all of them while
+    /// none is certified): the default.
+    #[default]
+    Faster,
+    /// All of them (one per distinct T and structure): about 5× the time of a
+    /// `sweep --optimal`, for the most thorough answer at a few targets.
+    All,
+}
+
 /// Options of the optimum search.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OptimumOptions {
@@ -78,6 +91,8 @@ pub struct OptimumOptions {
     pub max_iter: usize,
     /// Options of the certificate.
     pub certify: CertifyOptions,
+    /// Which three-switch solutions the global search starts from.
+    pub starts: Starts,
 }
 
 impl Default for OptimumOptions {
@@ -88,6 +103,7 @@ impl Default for OptimumOptions {
             max_needles: 8,
             max_iter: 80,
             certify: CertifyOptions::default(),
+            starts: Starts::Faster,
         }
     }
 }

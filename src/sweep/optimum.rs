@@ -46,7 +46,7 @@ pub const OPTIMUM_BUDGET: u64 = 20_000_000;
 /// A three-switch solution is a start when its T is at most this factor times that of the
 /// fastest certified optimum found so far: 1, only a start faster than it (on the
 /// l = 0.5 optimal sweep 31×31, a factor of 1.02 found no faster optimum and took 1.15×
-/// the time).
+/// the time). With [`optimal::Starts::All`] every one is a start.
 pub const PROMISING: f64 = 1.0;
 
 /// The three-switch solutions of `answer` other than `best`, fastest first, one per
@@ -95,10 +95,14 @@ fn analyse_within(
         .expect("a solution's times are feasible");
     let pmp = optimal::certify(arm, e, &u, &opts.certify)?;
     let mut found = parent.map_or_else(Vec::new, |p| from_parent(arm, e, p, opts));
+    let margin = match opts.starts {
+        optimal::Starts::Faster => PROMISING,
+        optimal::Starts::All => f64::INFINITY,
+    };
     // The fastest three-switch control, unless a certified optimum is faster or has its
     // structure.
     let mut own = None;
-    if best.times.t_final <= PROMISING * bar(&found) && !has_structure(&found, &u) {
+    if best.times.t_final <= margin * bar(&found) && !has_structure(&found, &u) {
         let o = optimal::optimize(arm, e, &u, opts);
         if let Ok(o) = &o {
             keep(&mut found, o.clone(), opts);
@@ -107,7 +111,7 @@ fn analyse_within(
     }
     // Every other three-switch solution under the same rule.
     for (t, start) in three_switch_starts(arm, answer, &u) {
-        if t > PROMISING * bar(&found) {
+        if t > margin * bar(&found) {
             break;
         }
         if has_structure(&found, &start) {
