@@ -204,22 +204,21 @@ pub(crate) fn solve_forest(
     )
 }
 
-/// The repair of `own` at `node` from its neighbours in its region (`answer_of` gives a
-/// neighbour's region and answer, in the previous pass); `None` when nothing improved.
+/// The repair of `own` at `node` from its neighbours of every region (`answer_of` gives a
+/// neighbour's answer in the previous pass); `None` when nothing improved.
 pub(crate) fn repair_at<'a>(
     ctx: &Context,
     lattice: &Lattice,
     node: Node,
     own: &Answer,
-    answer_of: impl Fn(Node) -> Option<(Region, &'a Answer)>,
+    answer_of: impl Fn(Node) -> Option<&'a Answer>,
 ) -> Option<Answer> {
     let nbs: Vec<strategy::Neighbour> = lattice
         .neighbours(node)
         .filter_map(|c| {
-            let (_, a) = answer_of(c)?;
             Some(strategy::Neighbour {
                 target: lattice.target(c),
-                answer: a,
+                answer: answer_of(c)?,
             })
         })
         .collect();
@@ -232,7 +231,6 @@ pub(crate) fn repair_at<'a>(
 /// the nodes that changed and their new answers.
 fn repair_pass(
     lattice: &Lattice,
-    regions: &[Option<Region>],
     answers: &[Option<Answer>],
     dirty: &[bool],
     ctx: &Context,
@@ -245,8 +243,7 @@ fn repair_pass(
             progress.tick();
             let own = answers[k].as_ref()?;
             repair_at(ctx, lattice, lattice.node(k), own, |c| {
-                let i = lattice.index(c)?;
-                Some((regions[i]?, answers[i].as_ref()?))
+                answers[lattice.index(c)?].as_ref()
             })
             .map(|a| (k, a))
         })
@@ -284,7 +281,7 @@ pub fn sweep(map: &RegionMap, opts: &SweepOptions, progress: &dyn Progress) -> S
             Phase::Repair,
             Some(dirty.iter().filter(|&&d| d).count() as u64),
         );
-        let updates = repair_pass(&lattice, &regions, &answers, &dirty, &ctx, progress);
+        let updates = repair_pass(&lattice, &answers, &dirty, &ctx, progress);
         progress.done();
         dirty = vec![false; n2];
         for (k, a) in updates {

@@ -148,20 +148,14 @@ impl<'a> Replay<'a> {
         let targets: Vec<[f64; 2]> = order.iter().map(|&c| lattice.target(c)).collect();
         let tree = solve_forest(ctx, &targets, &regions, &parents, &|| {});
         let mut current: HashMap<Node, Option<Answer>> = order.iter().copied().zip(tree).collect();
-        let region_map = &self.regions;
         for level in levels.iter().skip(1) {
             let next: Vec<(Node, Option<Answer>)> = level
                 .par_iter()
                 .map(|&n| {
                     let own = current.get(&n).cloned().flatten();
                     let a = own.map(|own| {
-                        repair_at(ctx, &lattice, n, &own, |c| {
-                            Some((
-                                region_map.get(&c).copied().flatten()?,
-                                current.get(&c)?.as_ref()?,
-                            ))
-                        })
-                        .unwrap_or(own)
+                        repair_at(ctx, &lattice, n, &own, |c| current.get(&c)?.as_ref())
+                            .unwrap_or(own)
                     });
                     (n, a)
                 })

@@ -157,17 +157,27 @@ fn solve_other_mode(
     mode: Mode,
     parent: Option<Parent>,
 ) -> Result<ModeSolution, SolveFailure> {
-    let direct = SolverOptions {
-        continuation: false,
-        multistart: false,
-        ..*ctx.opts
-    };
-    let seed = match parent.and_then(|p| p.answer.solution(mode).map(|s| (p.target, s))) {
-        Some((t, s)) => Seed::from_solution(t, s),
+    let seed = match parent_seed(parent, mode) {
+        Some(seed) => seed,
         None if parent.is_some() => return Err(SolveFailure::NotPropagated),
         None => Seed::guess(e.target, linear::frozen_guess(ctx.arm, e, mode)),
     };
-    solve_from_seeds(ctx.arm, e, mode, &[seed], &direct)
+    solve_from_seeds(ctx.arm, e, mode, &[seed], &direct(ctx.opts))
+}
+
+/// The parent's solution of `mode` as a seed, if it has one.
+fn parent_seed(parent: Option<Parent>, mode: Mode) -> Option<Seed> {
+    let p = parent?;
+    Some(Seed::from_solution(p.target, p.answer.solution(mode)?))
+}
+
+/// `opts` for the seeds alone: no continuation in `l`, no multi-start.
+fn direct(opts: &SolverOptions) -> SolverOptions {
+    SolverOptions {
+        continuation: false,
+        multistart: false,
+        ..*opts
+    }
 }
 
 /// One mode: from the parent's solution, else from the target's own seeds.
@@ -178,14 +188,10 @@ fn solve_mode(
     mode: Mode,
     parent: Option<Parent>,
 ) -> Result<ModeSolution, SolveFailure> {
-    let direct = SolverOptions {
-        continuation: false,
-        multistart: false,
-        ..*ctx.opts
-    };
+    let direct = direct(ctx.opts);
     let mut first_err = None;
-    if let Some(s) = parent.and_then(|p| p.answer.solution(mode).map(|s| (p.target, s))) {
-        match solve_from_seeds(ctx.arm, e, mode, &[Seed::from_solution(s.0, s.1)], &direct) {
+    if let Some(seed) = parent_seed(parent, mode) {
+        match solve_from_seeds(ctx.arm, e, mode, &[seed], &direct) {
             Ok(s) => return Ok(s),
             Err(err) => first_err = Some(err),
         }
@@ -348,10 +354,8 @@ fn repaired_within(
         target,
     };
     let quick = SolverOptions {
-        continuation: false,
-        multistart: false,
         path_halvings: 0,
-        ..*ctx.opts
+        ..direct(ctx.opts)
     };
     let mut out = own.clone();
     let mut changed = false;
