@@ -341,10 +341,7 @@ fn optimise_structure(
         let hr = z.transpose() * &wz;
         let hr = (&hr + hr.transpose()) * 0.5;
         let t_now = cur.t_final();
-        let step_red = match hr.clone().cholesky().map(|ch| -ch.solve(&r)) {
-            Some(s) if s.norm() <= 0.5 * t_now => s,
-            _ => -&r * (0.05 * t_now / r.norm().max(1e-300)),
-        };
+        let step_red = reduced_step(&hr, &r, t_now);
         let step = &z * &step_red;
         let predicted = -r.dot(&step_red);
         // Largest step keeping every duration ≥ 0, and the arcs that block it.
@@ -381,6 +378,37 @@ fn optimise_structure(
         reach = (2.0 * alpha0 * a).min(1.0);
     }
     Ok((cur, iterations))
+}
+
+/// The step in the null-space coordinates from the reduced gradient `r` and Hessian `hr`:
+/// Newton where `hr` is positive definite; where it is indefinite, Newton with each
+/// eigenvalue replaced by its magnitude (floored at `1e-8` of the largest), a descent
+/// direction scaled by the curvature along each eigenvector (steepest descent alone
+/// creeps where the curvatures differ widely). A step longer than `T/2` is replaced by
+/// steepest descent of length `T/20`.
+fn reduced_step(hr: &DMatrix<f64>, r: &DVector<f64>, t_now: f64) -> DVector<f64> {
+    let steepest = || -r * (0.05 * t_now / r.norm().max(1e-300));
+    let newton = match hr.clone().cholesky() {
+        Some(ch) => -ch.solve(r),
+        None => {
+            let eig = hr.clone().symmetric_eigen();
+            let scale = eig.eigenvalues.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            if scale == 0.0 || !scale.is_finite() {
+                return steepest();
+            }
+            let mut s = DVector::zeros(r.len());
+            for (i, lam) in eig.eigenvalues.iter().enumerate() {
+                let v = eig.eigenvectors.column(i);
+                s -= v * (v.dot(r) / lam.abs().max(1e-8 * scale));
+            }
+            s
+        }
+    };
+    if newton.norm() <= 0.5 * t_now && newton.iter().all(|x| x.is_finite()) {
+        newton
+    } else {
+        steepest()
+    }
 }
 
 /// All right singular vectors of `j` (columns), ordered by decreasing singular value,
@@ -662,6 +690,41 @@ pub const MAX_SWITCHES: usize = 12;
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_reduced_step_is_newton_where_positive_definite() {
+        let hr = DMatrix::from_row_slice(2, 2, &[4.0, 1.0, 1.0, 3.0]);
+        let r = DVector::from_vec(vec![1e-3, -2e-3]);
+        let s = reduced_step(&hr, &r, 2.0);
+        // Newton: hr · s = −r.
+        assert!((&hr * &s + &r).norm() <= 1e-15);
+    }
+
+    #[test]
+    fn the_reduced_step_descends_and_follows_curvature_where_indefinite() {
+        // Curvatures 1e4, 1 and −1e-2 along the axes.
+        let hr = DMatrix::from_diagonal(&DVector::from_vec(vec![1e4, 1.0, -1e-2]));
+        let r = DVector::from_vec(vec![1e-3, 1e-3, 1e-3]);
+        let s = reduced_step(&hr, &r, 2.0);
+        assert!(r.dot(&s) < 0.0, "a descent direction");
+        // Each component is −r_i / |λ_i|: the stiff direction does not dictate the step
+        // (steepest descent would move all three alike).
+        for (i, lam) in [1e4, 1.0, 1e-2].iter().enumerate() {
+            assert!(
+                (s[i] + r[i] / lam).abs() <= 1e-15,
+                "component {i}: {}",
+                s[i]
+            );
+        }
+    }
+
+    #[test]
+    fn an_overlong_reduced_step_falls_back_to_steepest_descent() {
+        let hr = DMatrix::from_diagonal(&DVector::from_vec(vec![1e-9, 1.0]));
+        let r = DVector::from_vec(vec![1.0, 0.0]);
+        let s = reduced_step(&hr, &r, 2.0);
+        assert!((s.norm() - 0.1).abs() <= 1e-15 && s[0] < 0.0);
+    }
 
     #[test]
     fn a_needle_at_the_end_stays_inside_t() {
