@@ -24,7 +24,7 @@ use crate::model::{Arm, Endpoints, ModelError, Scale, SiArm};
 use crate::optimal::{Analysis, OptimumOptions, Starts};
 pub use crate::progress::{Phase, Progress, Silent};
 use crate::region::{MapError, RegionMap};
-use crate::sweep::{self, Lattice, Replay, Sweep, SweepOptions};
+use crate::sweep::{self, Lattice, Node, Replay, Sweep, SweepOptions};
 use crate::three_switch::strategy::Context;
 use crate::three_switch::{Answer, SolverOptions};
 
@@ -595,31 +595,7 @@ impl Problem {
             next = replay.parent(c);
         }
         let analysis = if optimal {
-            let oopts = self.optimum_options();
-            let mut analysis: Option<Analysis> = None;
-            replay.prepare(&chain);
-            let answers: Vec<([f64; 2], Option<Answer>)> = chain
-                .iter()
-                .rev()
-                .map(|&c| (lattice.target(c), replay.answer(c)))
-                .collect();
-            let steps = answers
-                .into_iter()
-                .chain(std::iter::once((target, Some(answer.clone()))));
-            for (t, a) in steps {
-                let Some(a) = a.filter(|a| a.best().is_some_and(|s| s.times.t_final > 0.0)) else {
-                    analysis = None;
-                    continue;
-                };
-                let e = Endpoints {
-                    start: self.start,
-                    target: t,
-                };
-                analysis = sweep::analyse_node(&self.arm, &e, &a, analysis.as_ref(), &oopts)
-                    .ok()
-                    .map(|x| if t == target { x } else { x.compact() });
-            }
-            analysis
+            self.analysis_of(&mut replay, target, node, &answer, chain.first().copied())
         } else {
             None
         };
@@ -634,6 +610,44 @@ impl Problem {
             analysis,
             chain: chain.len() + 1,
         })
+    }
+
+    /// The analysis of `target` as the optimal sweep makes it: from its parent's (or
+    /// anchor's) tree analysis, then repaired from its neighbours' (a grid target's eight,
+    /// the corners of the cell around any other target).
+    fn analysis_of(
+        &self,
+        replay: &mut Replay,
+        target: [f64; 2],
+        node: Option<Node>,
+        answer: &Answer,
+        parent: Option<Node>,
+    ) -> Option<Analysis> {
+        let lattice = self.lattice();
+        let oopts = self.optimum_options();
+        let neighbours: Vec<Node> = match node {
+            Some(n) => lattice.neighbours(n).collect(),
+            None => lattice.cell(target),
+        };
+        let mut wanted = neighbours.clone();
+        wanted.extend(node.or(parent));
+        let tree = replay.tree_analyses(&wanted, node, &oopts);
+        let get = |c: &Node| tree.get(c).and_then(Option::as_ref);
+        let e = Endpoints {
+            start: self.start,
+            target,
+        };
+        let own = match node {
+            Some(n) => get(&n)?.clone(),
+            None => {
+                let answer =
+                    Some(answer).filter(|a| a.best().is_some_and(|s| s.times.t_final > 0.0))?;
+                let pa = parent.as_ref().and_then(get);
+                sweep::analyse_node(&self.arm, &e, answer, pa, &oopts).ok()?
+            }
+        };
+        let nbs: Vec<&Analysis> = neighbours.iter().filter_map(get).collect();
+        Some(sweep::repair_optimum(&self.arm, &e, &own, &nbs, &oopts).unwrap_or(own))
     }
 
     /// The three-switch answer for `target` (absolute angles), exactly as the sweep

@@ -149,10 +149,12 @@ fn the_reduced_hessian_predicts_t_along_a_feasible_curve() {
 }
 
 #[test]
-fn starting_from_every_three_switch_solution_finds_what_direct_transcription_found() {
+fn both_searches_find_what_direct_transcription_found_where_two_structures_meet() {
     // docs/compare-dt-150-targets.txt: at l = 0.5, (−3.35416, −3.382031), IPOPT from zero
-    // torques reached T_DT = 2.650862 (M1 +−+, M2 −+−); the default search stops at a
-    // slower extremal (M1 −+−, M2 +−+), the thorough one must not be slower than T_DT.
+    // torques reached T_DT = 2.650862 (M1 +−+, M2 −+−). The chain of parents brings the
+    // mirror structure's slower extremal (M1 −+−, M2 +−+, T = 2.653049); the default search
+    // gets the faster one from a neighbour across the curve where the two meet, the
+    // thorough one from every three-switch solution. Neither may be slower than T_DT.
     let arm = Arm::paper().with_l(0.5).unwrap();
     let target = [-3.35416, -3.382031];
     let all = Problem::builder()
@@ -160,11 +162,11 @@ fn starting_from_every_three_switch_solution_finds_what_direct_transcription_fou
         .starts(regionmap::optimal::Starts::All)
         .build()
         .unwrap();
-    let (_, o) = optimum(&all, target);
-    assert!(o.t_final <= 2.650862 + 1e-6, "{}", o.t_final);
-    assert_eq!(o.first_sign(), [1, -1]);
-    assert_eq!(o.second_order.status, SecondOrderStatus::StrictLocalMinimum);
     let default = Problem::builder().arm(arm).build().unwrap();
-    let (_, d) = optimum(&default, target);
-    assert!(o.t_final <= d.t_final + 1e-12);
+    for p in [&all, &default] {
+        let (_, o) = optimum(p, target);
+        assert!(o.t_final <= 2.650862 + 1e-6, "{}", o.t_final);
+        assert_eq!(o.first_sign(), [1, -1]);
+        assert_eq!(o.second_order.status, SecondOrderStatus::StrictLocalMinimum);
+    }
 }

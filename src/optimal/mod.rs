@@ -20,7 +20,9 @@ pub use second_order::{EIGEN_TOL, STRICT_MARGIN, SecondOrder, second_order, stri
 pub use singular::{
     SingularArc, SingularControl, SingularSolution, continued_singular, singular_extremal,
 };
-pub use sto::{MAX_SWITCHES, Optimum, OptimumFailure, TABLE_AIM, continue_optimum, optimize};
+pub use sto::{
+    MAX_SWITCHES, Optimum, OptimumFailure, TABLE_AIM, continue_optimum, optimize, optimize_below,
+};
 
 use crate::control::Relay;
 use crate::integrate::IntegrationError;

@@ -524,6 +524,62 @@ fn search(
     opts: &OptimumOptions,
     singular: bool,
 ) -> Result<Optimum, OptimumFailure> {
+    search_from(arm, e, restored_start(arm, e, start, opts)?, opts, singular)
+}
+
+/// `start` (normalised) restored to the end conditions of `e`, with the Jacobian there.
+fn restored_start(
+    arm: &Arm,
+    e: &Endpoints,
+    start: &Relay,
+    opts: &OptimumOptions,
+) -> Result<(Durations, DMatrix<f64>), OptimumFailure> {
+    let aim = 1e-2 * opts.residual_tol;
+    let start = normalized(start);
+    restore(
+        arm,
+        e,
+        &Durations::from_relay(&start),
+        opts.tol,
+        aim,
+        &[],
+        15,
+    )
+}
+
+/// [`optimize`] in the structure of `start` (no needles, no singular completion), given
+/// up (`None`) where `start`, restored to the end conditions of `e`, is slower than
+/// `bound`: the optimisation from a point restored one grid step away gains little more,
+/// so such a start cannot beat `bound` (the lateral repair of the optimal sweep).
+pub fn optimize_below(
+    arm: &Arm,
+    e: &Endpoints,
+    start: &Relay,
+    bound: f64,
+    opts: &OptimumOptions,
+) -> Option<Result<Optimum, OptimumFailure>> {
+    let point = match restored_start(arm, e, start, opts) {
+        Ok(p) => p,
+        Err(err) => return Some(Err(err)),
+    };
+    if point.0.t_final() > bound {
+        return None;
+    }
+    let own = OptimumOptions {
+        max_needles: 0,
+        ..*opts
+    };
+    Some(search_from(arm, e, point, &own, false))
+}
+
+/// The search of [`search`] from a restored point.
+fn search_from(
+    arm: &Arm,
+    e: &Endpoints,
+    point: (Durations, DMatrix<f64>),
+    opts: &OptimumOptions,
+    singular: bool,
+) -> Result<Optimum, OptimumFailure> {
     let verify_tol = verification_tol(opts.tol);
     let aim = 1e-2 * opts.residual_tol;
     let xf = e.x_target();
@@ -543,17 +599,8 @@ fn search(
             second_order: SecondOrder::bare(SecondOrderStatus::NotApplicable, "not tested"),
         })
     };
-    let start = normalized(start);
     let mut iterations = 0;
-    let mut point = restore(
-        arm,
-        e,
-        &Durations::from_relay(&start),
-        opts.tol,
-        aim,
-        &[],
-        15,
-    )?;
+    let mut point = point;
     let mut best = finish(normalized(&point.0.relay()), 0, 0)?;
     let settled =
         |o: &Optimum| o.residual <= opts.residual_tol && o.certificate.status.is_certified();

@@ -186,6 +186,32 @@ impl Lattice {
         best.map(|(_, c)| c)
     }
 
+    /// The lattice nodes around a target that is not one: the corners of its cell (those
+    /// less than one step away on both axes), in a fixed order; not filtered by the grid.
+    pub fn cell(&self, target: [f64; 2]) -> Vec<Node> {
+        let d = self.d() as f64;
+        let u = [
+            (target[0] - self.start[0]) / self.extent * d,
+            (target[1] - self.start[1]) / self.extent * d,
+        ];
+        if !(u[0].is_finite() && u[1].is_finite()) {
+            return Vec::new();
+        }
+        let parity = |v: i64| (v - self.d()).rem_euclid(2) == 0;
+        let near = |x: f64| {
+            let lo = (x - 2.0).ceil() as i64;
+            (lo..=(x + 2.0).floor() as i64)
+                .filter(move |&c| parity(c) && (c as f64 - x).abs() < 2.0)
+        };
+        let mut out = Vec::new();
+        for a in near(u[0]) {
+            for b in near(u[1]) {
+                out.push(Node { a, b });
+            }
+        }
+        out
+    }
+
     /// The parent of a target that is not a lattice node: among the nodes within one
     /// step of it and strictly closer to the start (Chebyshev), in `region`, the one
     /// nearest to the line from the start through the target (then the nearest to the
@@ -247,6 +273,29 @@ mod tests {
             for k in 0..n {
                 assert_eq!(l.coord(k), -l.coord(n - 1 - k), "n = {n}, k = {k}");
             }
+        }
+    }
+
+    #[test]
+    fn a_cell_is_the_four_nodes_around_a_target() {
+        for n in [8, 31] {
+            let l = Lattice {
+                n,
+                extent: 2.5,
+                start: [0.3, -0.7],
+            };
+            let h = l.spacing();
+            for target in [[0.41, -0.93], [-2.1, 1.7], [2.7, -3.1]] {
+                let cell = l.cell(target);
+                assert_eq!(cell.len(), 4, "n = {n}, {target:?}");
+                for c in &cell {
+                    let p = l.target(*c);
+                    assert!((p[0] - target[0]).abs() < h && (p[1] - target[1]).abs() < h);
+                }
+            }
+            // At a node, the node itself.
+            let node = l.node(5);
+            assert_eq!(l.cell(l.target(node)), vec![node]);
         }
     }
 

@@ -12,7 +12,9 @@
 //! than 1e-9 relative) are kept; the fastest is reported, and the others are carried on
 //! to the node's children.
 
-use super::{Sweep, over_tree, parents};
+use rayon::prelude::*;
+
+use super::{Lattice, Sweep, over_tree, parents};
 use crate::control::{Control, Relay};
 use crate::integrate::IntegrationError;
 use crate::model::{Arm, Endpoints};
@@ -170,6 +172,90 @@ fn from_parent(arm: &Arm, e: &Endpoints, p: &Analysis, opts: &OptimumOptions) ->
     found
 }
 
+/// A neighbour's relay optimum, restored to a target, is optimised there only when it is
+/// at most this fraction slower than the target's own optimum: optimising a point restored
+/// one grid step away gains less (at the example of [`repair_optimum`], 8e-6 of T; on the
+/// 31×31 grid of l = 0.5, step 0.42, at most 5.3e-4).
+pub const REPAIR_MARGIN: f64 = 1e-3;
+
+/// The lateral repair of a target's analysis `own` from its neighbours' analyses (tree
+/// values, in a fixed order): each neighbour's certified bang-bang optimum whose structure
+/// `own` has not certified (as its optimum or among its others) is continued to `e` in
+/// its own structure (no needles), once per structure, where [`REPAIR_MARGIN`] allows.
+/// Where the fastest of those that stay certified beats `own`'s optimum, it is reported
+/// instead (and counted among the extremals found). `None` when nothing is faster.
+/// Singular neighbours are not continued here (200 tries on the 31×31 grid of l = 0.5
+/// took 1.6 s of CPU and found nothing faster); a singular optimum comes along the chain.
+///
+/// Continuation along one chain of parents stays on one sheet of extremals; where two
+/// structures meet along a curve, the chain can run on the slower side of it
+/// (l = 0.5, (−3.35416, −3.382031): 2.653049 on the chain, 2.650820 from a neighbour).
+pub fn repair_optimum(
+    arm: &Arm,
+    e: &Endpoints,
+    own: &Analysis,
+    neighbours: &[&Analysis],
+    opts: &OptimumOptions,
+) -> Option<Analysis> {
+    crate::integrate::with_budget(OPTIMUM_BUDGET, || {
+        repair_within(arm, e, own, neighbours, opts)
+    })
+}
+
+fn repair_within(
+    arm: &Arm,
+    e: &Endpoints,
+    own: &Analysis,
+    neighbours: &[&Analysis],
+    opts: &OptimumOptions,
+) -> Option<Analysis> {
+    let certified =
+        |o: &Optimum| o.certificate.status.is_certified() && o.residual <= opts.residual_tol;
+    let mut known: Vec<_> = own
+        .others
+        .iter()
+        .map(|r| Control::from_relay(&optimal::normalized(r)).structure())
+        .collect();
+    if let Ok(o) = &own.optimum
+        && certified(o)
+    {
+        known.push(o.structure());
+    }
+    let t_own = own.optimum.as_ref().map_or(f64::INFINITY, |o| o.t_final);
+    let bound = (1.0 + REPAIR_MARGIN) * t_own;
+    let mut found: Vec<Optimum> = Vec::new();
+    for nb in neighbours {
+        let Ok(no) = &nb.optimum else { continue };
+        let s = no.structure();
+        if !certified(no) || known.contains(&s) {
+            continue;
+        }
+        known.push(s);
+        if no.singular.is_some() {
+            continue;
+        }
+        let Some(o) = optimal::optimize_below(arm, e, &no.control, bound, opts) else {
+            continue;
+        };
+        if let Ok(o) = o
+            && certified(&o)
+            && !found.iter().any(|f| same_optimum(f, &o))
+        {
+            found.push(o);
+        }
+    }
+    let fresh = found.len();
+    let best = found
+        .into_iter()
+        .reduce(|a, b| if b.t_final < a.t_final { b } else { a })?;
+    (best.t_final < t_own - 1e-10 * t_own.max(1.0)).then(|| Analysis {
+        pmp: own.pmp.clone(),
+        optimum: Ok(best),
+        extremals_found: own.extremals_found + fresh,
+        others: own.others.clone(),
+    })
+}
+
 /// T of the fastest certified optimum in `found` (infinite without one).
 fn bar(found: &[Optimum]) -> f64 {
     found
@@ -245,7 +331,37 @@ pub fn analyse_sweep(
         },
         tick,
     );
-    for (p, a) in sweep.points.iter_mut().zip(analyses) {
+    let repaired = repair_sweep(&arm, &lattice, points, &analyses, opts);
+    for (p, a) in sweep.points.iter_mut().zip(repaired) {
         p.optimal = a;
     }
+}
+
+/// [`repair_optimum`] at every analysed node from its grid neighbours' tree analyses
+/// (one Jacobi pass: every node reads the tree values only), in parallel.
+fn repair_sweep(
+    arm: &Arm,
+    lattice: &Lattice,
+    points: &[super::GridPoint],
+    analyses: &[Option<Box<Analysis>>],
+    opts: &OptimumOptions,
+) -> Vec<Option<Box<Analysis>>> {
+    (0..analyses.len())
+        .into_par_iter()
+        .map(|k| {
+            let own = analyses[k].as_ref()?;
+            let nbs: Vec<&Analysis> = lattice
+                .neighbours(lattice.node(k))
+                .filter_map(|c| analyses[lattice.index(c)?].as_deref())
+                .collect();
+            let e = Endpoints {
+                start: lattice.start,
+                target: points[k].phi,
+            };
+            Some(match repair_optimum(arm, &e, own, &nbs, opts) {
+                Some(a) => Box::new(a.compact()),
+                None => own.clone(),
+            })
+        })
+        .collect()
 }

@@ -9,8 +9,10 @@ use std::collections::{BTreeSet, HashMap};
 
 use rayon::prelude::*;
 
-use super::{Lattice, Node, REPAIR_PASSES, repair_at, solve_forest};
+use super::{Lattice, Node, REPAIR_PASSES, analyse_node, over_tree, repair_at, solve_forest};
+use crate::model::Endpoints;
 use crate::modes::Region;
+use crate::optimal::{Analysis, OptimumOptions};
 use crate::region::RegionMap;
 use crate::three_switch::Answer;
 use crate::three_switch::strategy::{self, Context, Parent};
@@ -166,6 +168,63 @@ impl<'a> Replay<'a> {
             let a = current.get(&n).cloned().flatten();
             self.finals.insert(n, a);
         }
+    }
+
+    /// The optimal sweep's tree analyses (each from its parent's, see
+    /// [`super::analyse_sweep`]) of `nodes` and of every node on their chains, the chains
+    /// in parallel. `full` keeps its certificate samples (the others are compacted).
+    pub fn tree_analyses(
+        &mut self,
+        nodes: &[Node],
+        full: Option<Node>,
+        opts: &OptimumOptions,
+    ) -> HashMap<Node, Option<Analysis>> {
+        let mut order: Vec<Node> = Vec::new();
+        let mut index: HashMap<Node, usize> = HashMap::new();
+        let mut stack: Vec<Node> = nodes.to_vec();
+        while let Some(c) = stack.pop() {
+            if index.contains_key(&c) || self.region(c).is_none() {
+                continue;
+            }
+            index.insert(c, order.len());
+            order.push(c);
+            if let Some(p) = self.parent(c) {
+                stack.push(p);
+            }
+        }
+        order.sort();
+        for (i, c) in order.iter().enumerate() {
+            index.insert(*c, i);
+        }
+        self.prepare(&order);
+        let mut parents = Vec::with_capacity(order.len());
+        let mut answers = Vec::with_capacity(order.len());
+        for &c in &order {
+            parents.push(self.parent(c).and_then(|p| index.get(&p).copied()));
+            answers.push(self.answer(c));
+        }
+        let (lattice, arm) = (self.lattice, *self.ctx.arm);
+        let tree = over_tree(
+            &parents,
+            |k, parent: Option<&Option<Analysis>>| {
+                let answer = answers[k]
+                    .as_ref()
+                    .filter(|a| a.best().is_some_and(|s| s.times.t_final > 0.0))?;
+                let e = Endpoints {
+                    start: lattice.start,
+                    target: lattice.target(order[k]),
+                };
+                let pa = parent.and_then(Option::as_ref);
+                let a = analyse_node(&arm, &e, answer, pa, opts).ok()?;
+                Some(if full == Some(order[k]) {
+                    a
+                } else {
+                    a.compact()
+                })
+            },
+            &|| {},
+        );
+        order.into_iter().zip(tree).collect()
     }
 
     /// The sweep's final answer at a node.
