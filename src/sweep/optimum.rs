@@ -10,7 +10,9 @@
 //! the fastest certified optimum so far (all of them while none is certified) and whose structure is
 //! not that of an optimum certified here already. Distinct results (structure, or T by more
 //! than 1e-9 relative) are kept; the fastest is reported, and the others are carried on
-//! to the node's children.
+//! to the node's children. These are the tree values; the reported analysis is then
+//! repaired once from the neighbours' tree values ([`repair_optimum`]), in the sweep and
+//! for one target alike.
 
 use rayon::prelude::*;
 
