@@ -394,3 +394,37 @@ fn the_costate_sign_is_fixed_by_h_nonnegative() {
         }
     }
 }
+
+#[test]
+fn a_neighbours_singular_extremal_certifies_where_the_chain_ends_short() {
+    // l = 0.5 on the 61×61 grid, (−1.466077, 2.094395): the chain of parents brings a
+    // chattering relay control (M1 switchings bunching up) that is no extremal; the
+    // lateral repair continues a neighbour's singular extremal of M1 to it. It must be
+    // certified, meet the end conditions on re-simulation, and beat every relay control
+    // the search found (a singular arc is their limit).
+    let arm = Arm::paper().with_l(0.5).unwrap();
+    let problem = regionmap::pipeline::Problem::builder()
+        .arm(arm)
+        .grid(61)
+        .build()
+        .unwrap();
+    let target = [-1.4660765716752369, 2.0943951023931953];
+    let t = problem.solve_optimal(target).unwrap();
+    let o = t.analysis.unwrap().optimum.unwrap();
+    assert_eq!(o.certificate.status, PmpStatus::Extremal, "{:?}", o.note);
+    let s = o.singular.as_ref().expect("a singular arc");
+    assert_eq!(s.control.arc.drive, 1);
+    assert!(o.residual <= 1e-9, "residual {}", o.residual);
+    assert!(
+        o.t_final < o.control.t_final(),
+        "{} vs {}",
+        o.t_final,
+        o.control.t_final()
+    );
+    // The torque on the arc stays within M1's bounds.
+    let [lo, hi] = s.control.arc.torque_range;
+    assert!(
+        lo >= -arm.limits()[0] && hi <= arm.limits()[0],
+        "{lo} … {hi}"
+    );
+}

@@ -181,13 +181,16 @@ fn from_parent(arm: &Arm, e: &Endpoints, p: &Analysis, opts: &OptimumOptions) ->
 pub const REPAIR_MARGIN: f64 = 1e-3;
 
 /// The lateral repair of a target's analysis `own` from its neighbours' analyses (tree
-/// values, in a fixed order): each neighbour's certified bang-bang optimum whose structure
-/// `own` has not certified (as its optimum or among its others) is continued to `e` in
-/// its own structure (no needles), once per structure, where [`REPAIR_MARGIN`] allows.
+/// values, in a fixed order): each neighbour's certified optimum whose structure `own` has
+/// not certified (as its optimum or among its others) is continued to `e` in its own
+/// structure (no needles), once per structure, a bang-bang one where [`REPAIR_MARGIN`]
+/// allows.
 /// Where the fastest of those that stay certified beats `own`'s optimum, it is reported
 /// instead (and counted among the extremals found). `None` when nothing is faster.
-/// Singular neighbours are not continued here (200 tries on the 31×31 grid of l = 0.5
-/// took 1.6 s of CPU and found nothing faster); a singular optimum comes along the chain.
+/// A singular neighbour is continued (by its shooting) only where `own` has no certified
+/// optimum: everywhere (200 tries on the 31×31 grid of l = 0.5) it took 1.6 s of CPU and
+/// found nothing faster, while at uncertified nodes it certifies a singular optimum the
+/// chain did not bring (12 more targets of the 61×61 map at l = 0.5).
 ///
 /// Continuation along one chain of parents stays on one sheet of extremals; where two
 /// structures meet along a curve, the chain can run on the slower side of it
@@ -223,6 +226,11 @@ fn repair_within(
     {
         known.push(o.structure());
     }
+    let own_certified = own.optimum.as_ref().is_ok_and(certified);
+    let in_structure = OptimumOptions {
+        max_needles: 0,
+        ..*opts
+    };
     let t_own = own.optimum.as_ref().map_or(f64::INFINITY, |o| o.t_final);
     let bound = (1.0 + REPAIR_MARGIN) * t_own;
     let mut found: Vec<Optimum> = Vec::new();
@@ -233,11 +241,17 @@ fn repair_within(
             continue;
         }
         known.push(s);
-        if no.singular.is_some() {
-            continue;
-        }
-        let Some(o) = optimal::optimize_below(arm, e, &no.control, bound, opts) else {
-            continue;
+        let o = if no.singular.is_some() {
+            // Only where this node has no certified optimum of its own.
+            if own_certified {
+                continue;
+            }
+            optimal::continue_optimum(arm, e, no, &in_structure)
+        } else {
+            match optimal::optimize_below(arm, e, &no.control, bound, opts) {
+                Some(o) => o,
+                None => continue,
+            }
         };
         if let Ok(o) = o
             && certified(&o)
