@@ -640,8 +640,7 @@ impl Problem {
         let own = match node {
             Some(n) => get(&n)?.clone(),
             None => {
-                let answer =
-                    Some(answer).filter(|a| a.best().is_some_and(|s| s.times.t_final > 0.0))?;
+                let answer = Some(answer).filter(|a| sweep::analysable(a))?;
                 let pa = parent.as_ref().and_then(get);
                 sweep::analyse_node(&self.arm, &e, answer, pa, &oopts).ok()?
             }

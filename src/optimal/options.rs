@@ -109,6 +109,14 @@ impl Default for OptimumOptions {
 }
 
 impl OptimumOptions {
+    /// These options without needles: a search in the start's own structure.
+    pub fn without_needles(&self) -> Self {
+        Self {
+            max_needles: 0,
+            ..*self
+        }
+    }
+
     /// The defaults at integration tolerance `tol` (search and certificate alike).
     pub fn at_tol(tol: Tolerance) -> Self {
         Self {

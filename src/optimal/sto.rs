@@ -82,6 +82,11 @@ pub struct Optimum {
 }
 
 impl Optimum {
+    /// Certified, and meeting the end conditions within `opts.residual_tol`.
+    pub fn settled(&self, opts: &OptimumOptions) -> bool {
+        self.certificate.status.is_certified() && self.residual <= opts.residual_tol
+    }
+
     /// Drops the dense costate samples (for grids).
     pub fn compact(&mut self) {
         self.certificate.samples = Vec::new();
@@ -501,11 +506,7 @@ pub fn continue_optimum(
         && s.certificate.status == PmpStatus::Extremal
         && s.residual <= opts.residual_tol
     {
-        let own = OptimumOptions {
-            max_needles: 0,
-            ..*opts
-        };
-        let mut best = search(arm, e, &parent.control, &own, false)?;
+        let mut best = search(arm, e, &parent.control, &opts.without_needles(), false)?;
         if best.residual <= opts.residual_tol && s.control.t_final <= best.t_final + 1e-9 {
             attach_singular(&mut best, s);
             best.second_order = second_order_of(arm, e, &best, opts)?;
@@ -565,18 +566,14 @@ pub fn optimize_below(
     if point.0.t_final() > bound {
         return None;
     }
-    let own = OptimumOptions {
-        max_needles: 0,
-        ..*opts
-    };
-    Some(search_from(arm, e, point, &own, false))
+    Some(search_from(arm, e, point, &opts.without_needles(), false))
 }
 
 /// The search of [`search`] from a restored point.
 fn search_from(
     arm: &Arm,
     e: &Endpoints,
-    point: (Durations, DMatrix<f64>),
+    mut point: (Durations, DMatrix<f64>),
     opts: &OptimumOptions,
     singular: bool,
 ) -> Result<Optimum, OptimumFailure> {
@@ -600,10 +597,8 @@ fn search_from(
         })
     };
     let mut iterations = 0;
-    let mut point = point;
     let mut best = finish(normalized(&point.0.relay()), 0, 0)?;
-    let settled =
-        |o: &Optimum| o.residual <= opts.residual_tol && o.certificate.status.is_certified();
+    let settled = |o: &Optimum| o.settled(opts);
     for needles in 0..=opts.max_needles {
         let (found, it) = optimise_structure(arm, e, point, opts)?;
         iterations += it;

@@ -186,26 +186,32 @@ impl Lattice {
         best.map(|(_, c)| c)
     }
 
-    /// The lattice nodes around a target that is not one: the corners of its cell (those
-    /// less than one step away on both axes), in a fixed order; not filtered by the grid.
-    pub fn cell(&self, target: [f64; 2]) -> Vec<Node> {
+    /// `target` in lattice coordinates (`None` where they are not finite).
+    pub fn scaled(&self, target: [f64; 2]) -> Option<[f64; 2]> {
         let d = self.d() as f64;
         let u = [
             (target[0] - self.start[0]) / self.extent * d,
             (target[1] - self.start[1]) / self.extent * d,
         ];
-        if !(u[0].is_finite() && u[1].is_finite()) {
+        (u[0].is_finite() && u[1].is_finite()).then_some(u)
+    }
+
+    /// The node coordinates of the lattice's parity within one step (2) of `x`.
+    pub(crate) fn near(&self, x: f64) -> impl Iterator<Item = i64> + '_ {
+        let lo = (x - 2.0).ceil() as i64;
+        (lo..=(x + 2.0).floor() as i64).filter(move |&c| (c - self.d()).rem_euclid(2) == 0)
+    }
+
+    /// The lattice nodes around a target that is not one: the corners of its cell (those
+    /// less than one step away on both axes), in a fixed order; not filtered by the grid.
+    pub fn cell(&self, target: [f64; 2]) -> Vec<Node> {
+        let Some(u) = self.scaled(target) else {
             return Vec::new();
-        }
-        let parity = |v: i64| (v - self.d()).rem_euclid(2) == 0;
-        let near = |x: f64| {
-            let lo = (x - 2.0).ceil() as i64;
-            (lo..=(x + 2.0).floor() as i64)
-                .filter(move |&c| parity(c) && (c as f64 - x).abs() < 2.0)
         };
+        let inside = |x: f64| move |c: &i64| (*c as f64 - x).abs() < 2.0;
         let mut out = Vec::new();
-        for a in near(u[0]) {
-            for b in near(u[1]) {
+        for a in self.near(u[0]).filter(inside(u[0])) {
+            for b in self.near(u[1]).filter(inside(u[1])) {
                 out.push(Node { a, b });
             }
         }
@@ -222,23 +228,11 @@ impl Lattice {
         region: Region,
         region_of: impl Fn(Node) -> Option<Region>,
     ) -> Option<Node> {
-        let d = self.d() as f64;
-        let u = [
-            (target[0] - self.start[0]) / self.extent * d,
-            (target[1] - self.start[1]) / self.extent * d,
-        ];
-        if !(u[0].is_finite() && u[1].is_finite()) {
-            return None;
-        }
+        let u = self.scaled(target)?;
         let rho = u[0].abs().max(u[1].abs());
-        let parity = |v: i64| (v - self.d()).rem_euclid(2) == 0;
-        let near = |x: f64| {
-            let lo = (x - 2.0).ceil() as i64;
-            (lo..=(x + 2.0).floor() as i64).filter(move |&c| parity(c))
-        };
         let mut best: Option<((f64, f64, bool), Node)> = None;
-        for a in near(u[0]) {
-            for b in near(u[1]) {
+        for a in self.near(u[0]) {
+            for b in self.near(u[1]) {
                 let c = Node { a, b };
                 if (c.ring() as f64) >= rho || region_of(c) != Some(region) {
                     continue;

@@ -17,7 +17,7 @@ use std::sync::OnceLock;
 use rayon::prelude::*;
 
 pub use lattice::{Lattice, Node};
-pub use optimum::{REPAIR_MARGIN, analyse_node, analyse_sweep, repair_optimum};
+pub use optimum::{REPAIR_MARGIN, analysable, analyse_node, analyse_sweep, repair_optimum};
 pub use replay::Replay;
 
 use crate::modes::Region;

@@ -24,6 +24,11 @@ use crate::optimal::{self, Analysis, CARRIED, Optimum, OptimumFailure, OptimumOp
 use crate::region::RegionMap;
 use crate::three_switch::{Answer, T_TIE};
 
+/// True when `answer` has a motion to analyse: a solution with T > 0 (not the start).
+pub fn analysable(answer: &Answer) -> bool {
+    answer.best().is_some_and(|s| s.times.t_final > 0.0)
+}
+
 /// True when two optima are the same extremal: the same structure and T within 1e-9.
 fn same_optimum(a: &Optimum, b: &Optimum) -> bool {
     a.structure() == b.structure() && (a.t_final - b.t_final).abs() <= 1e-9 * a.t_final.max(1.0)
@@ -157,10 +162,7 @@ fn from_parent(arm: &Arm, e: &Endpoints, p: &Analysis, opts: &OptimumOptions) ->
     {
         keep(&mut found, o, opts);
     }
-    let in_structure = OptimumOptions {
-        max_needles: 0,
-        ..*opts
-    };
+    let in_structure = opts.without_needles();
     for c in &p.others {
         if has_structure(&found, c) {
             continue;
@@ -214,23 +216,17 @@ fn repair_within(
     neighbours: &[&Analysis],
     opts: &OptimumOptions,
 ) -> Option<Analysis> {
-    let certified =
-        |o: &Optimum| o.certificate.status.is_certified() && o.residual <= opts.residual_tol;
+    let certified = |o: &Optimum| o.settled(opts);
     let mut known: Vec<_> = own
         .others
         .iter()
         .map(|r| Control::from_relay(&optimal::normalized(r)).structure())
         .collect();
-    if let Ok(o) = &own.optimum
-        && certified(o)
-    {
+    let own_certified = own.optimum.as_ref().is_ok_and(certified);
+    if own_certified && let Ok(o) = &own.optimum {
         known.push(o.structure());
     }
-    let own_certified = own.optimum.as_ref().is_ok_and(certified);
-    let in_structure = OptimumOptions {
-        max_needles: 0,
-        ..*opts
-    };
+    let in_structure = opts.without_needles();
     let t_own = own.optimum.as_ref().map_or(f64::INFINITY, |o| o.t_final);
     let bound = (1.0 + REPAIR_MARGIN) * t_own;
     let mut found: Vec<Optimum> = Vec::new();
@@ -332,10 +328,7 @@ pub fn analyse_sweep(
     let analyses = over_tree(
         &parents,
         |k, parent: Option<&Option<Box<Analysis>>>| {
-            let answer = points[k]
-                .answer
-                .as_ref()
-                .filter(|a| a.best().is_some_and(|s| s.times.t_final > 0.0))?;
+            let answer = points[k].answer.as_ref().filter(|a| analysable(a))?;
             let e = Endpoints {
                 start: lattice.start,
                 target: points[k].phi,

@@ -9,7 +9,9 @@ use std::collections::{BTreeSet, HashMap};
 
 use rayon::prelude::*;
 
-use super::{Lattice, Node, REPAIR_PASSES, analyse_node, over_tree, repair_at, solve_forest};
+use super::{
+    Lattice, Node, REPAIR_PASSES, analysable, analyse_node, over_tree, repair_at, solve_forest,
+};
 use crate::model::Endpoints;
 use crate::modes::Region;
 use crate::optimal::{Analysis, OptimumOptions};
@@ -74,18 +76,37 @@ impl<'a> Replay<'a> {
         self.lattice.parent(n, region, lookup)
     }
 
+    /// The classified nodes among `nodes` and their chains of parents, each node once,
+    /// with the index of each one's parent among them: a forest for [`over_tree`].
+    fn forest(&mut self, nodes: &[Node]) -> (Vec<Node>, Vec<Option<usize>>) {
+        let mut order: Vec<Node> = Vec::new();
+        let mut index: HashMap<Node, usize> = HashMap::new();
+        let mut stack: Vec<Node> = nodes.to_vec();
+        while let Some(c) = stack.pop() {
+            if index.contains_key(&c) || self.region(c).is_none() {
+                continue;
+            }
+            index.insert(c, order.len());
+            order.push(c);
+            if let Some(p) = self.parent(c) {
+                stack.push(p);
+            }
+        }
+        let parents = order
+            .iter()
+            .map(|&c| self.parent(c).map(|p| index[&p]))
+            .collect();
+        (order, parents)
+    }
+
     /// The anchor of a target between nodes (see [`Lattice::anchor`]).
     pub fn anchor(&mut self, target: [f64; 2], region: Region) -> Option<Node> {
         // Classify the nodes around the target first; the lattice rule reads them.
-        let d = self.lattice.d() as f64;
-        let u = [
-            (target[0] - self.lattice.start[0]) / self.lattice.extent * d,
-            (target[1] - self.lattice.start[1]) / self.lattice.extent * d,
-        ];
         let mut known = HashMap::new();
-        if u[0].is_finite() && u[1].is_finite() {
-            for a in (u[0] - 2.0).ceil() as i64..=(u[0] + 2.0).floor() as i64 {
-                for b in (u[1] - 2.0).ceil() as i64..=(u[1] + 2.0).floor() as i64 {
+        if let Some(u) = self.lattice.scaled(target) {
+            let lattice = self.lattice;
+            for a in lattice.near(u[0]) {
+                for b in lattice.near(u[1]) {
                     let c = Node { a, b };
                     known.insert(c, self.region(c));
                 }
@@ -125,26 +146,8 @@ impl<'a> Replay<'a> {
             levels.push(set);
         }
         // The chains of the level-0 nodes.
-        let mut order: Vec<Node> = Vec::new();
-        let mut index: HashMap<Node, usize> = HashMap::new();
-        let mut stack: Vec<Node> = levels[0].iter().copied().collect();
-        while let Some(c) = stack.pop() {
-            if index.contains_key(&c) {
-                continue;
-            }
-            index.insert(c, order.len());
-            order.push(c);
-            if let Some(p) = self.parent(c) {
-                stack.push(p);
-            }
-        }
-        let parents: Vec<Option<usize>> = {
-            let mut out = Vec::with_capacity(order.len());
-            for &c in &order {
-                out.push(self.parent(c).map(|p| index[&p]));
-            }
-            out
-        };
+        let seeds: Vec<Node> = levels[0].iter().copied().collect();
+        let (order, parents) = self.forest(&seeds);
         let regions: Vec<Option<Region>> = order.iter().map(|&c| self.region(c)).collect();
         let (lattice, ctx) = (self.lattice, &self.ctx);
         let targets: Vec<[f64; 2]> = order.iter().map(|&c| lattice.target(c)).collect();
@@ -179,37 +182,14 @@ impl<'a> Replay<'a> {
         full: Option<Node>,
         opts: &OptimumOptions,
     ) -> HashMap<Node, Option<Analysis>> {
-        let mut order: Vec<Node> = Vec::new();
-        let mut index: HashMap<Node, usize> = HashMap::new();
-        let mut stack: Vec<Node> = nodes.to_vec();
-        while let Some(c) = stack.pop() {
-            if index.contains_key(&c) || self.region(c).is_none() {
-                continue;
-            }
-            index.insert(c, order.len());
-            order.push(c);
-            if let Some(p) = self.parent(c) {
-                stack.push(p);
-            }
-        }
-        order.sort();
-        for (i, c) in order.iter().enumerate() {
-            index.insert(*c, i);
-        }
+        let (order, parents) = self.forest(nodes);
         self.prepare(&order);
-        let mut parents = Vec::with_capacity(order.len());
-        let mut answers = Vec::with_capacity(order.len());
-        for &c in &order {
-            parents.push(self.parent(c).and_then(|p| index.get(&p).copied()));
-            answers.push(self.answer(c));
-        }
+        let answers: Vec<Option<Answer>> = order.iter().map(|&c| self.answer(c)).collect();
         let (lattice, arm) = (self.lattice, *self.ctx.arm);
         let tree = over_tree(
             &parents,
             |k, parent: Option<&Option<Analysis>>| {
-                let answer = answers[k]
-                    .as_ref()
-                    .filter(|a| a.best().is_some_and(|s| s.times.t_final > 0.0))?;
+                let answer = answers[k].as_ref().filter(|a| analysable(a))?;
                 let e = Endpoints {
                     start: lattice.start,
                     target: lattice.target(order[k]),
