@@ -174,6 +174,27 @@ named_enum! {
     }
 }
 
+named_enum! {
+    /// Why the search for the optimum ended short of a certified extremal (the
+    /// `optimal.short_reason` of JSON, the `T_opt_short_reason` of CSV).
+    pub enum ShortReason {
+        /// The last needle bought (next to) nothing in T while the violation remains:
+        /// switchings bunching up, the pattern of a singular arc that relay controls only
+        /// approach, and no singular extremal could be certified in their place.
+        NegligibleGain = "negligible_gain",
+        /// The needle budget (`max_needles`) ran out.
+        MaxNeedles = "max_needles",
+        /// Another needle would make more than `MAX_SWITCHES` switchings.
+        MaxSwitchings = "max_switchings",
+        /// No needle (down to 1e-5 T wide) could be inserted with the end conditions
+        /// restored.
+        NeedleInfeasible = "needle_infeasible",
+        /// Not certified, but the certificate names no time at which to insert a needle
+        /// (the end conditions or `H ≥ 0` fail rather than a switching function's sign).
+        Unlocated = "violation_not_located",
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -188,6 +209,11 @@ mod tests {
         }
         for &s in SolveStatus::ALL {
             assert_eq!(PointStatus::from(s).name(), s.name());
+        }
+        for &s in ShortReason::ALL {
+            assert_eq!(s.name().parse::<ShortReason>().unwrap(), s);
+            let json = serde_json::to_value(s).unwrap();
+            assert_eq!(serde_json::from_value::<ShortReason>(json).unwrap(), s);
         }
         assert!("okay".parse::<PmpStatus>().is_err());
     }

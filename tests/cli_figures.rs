@@ -413,7 +413,8 @@ fn sweep_optimal_adds_the_columns_and_draws_the_gap() {
             "T_opt_pmp_status",
             "T_opt_singular_arcs",
             "T_opt_structure",
-            "T_opt_second_order"
+            "T_opt_second_order",
+            "T_opt_short_reason"
         ]
     );
     for line in text.lines().skip(1) {
@@ -445,6 +446,15 @@ fn sweep_optimal_adds_the_columns_and_draws_the_gap() {
             "{line}"
         );
         assert_eq!(f[21].contains('s'), f[20] == "1", "{line}");
+        // A reason exactly where the optimum is not certified.
+        let certified = f[19].parse::<PmpStatus>().unwrap().is_certified();
+        assert_eq!(f[23].is_empty(), certified, "{line}");
+        if !certified {
+            assert!(
+                f[23].parse::<regionmap::status::ShortReason>().is_ok(),
+                "{line}"
+            );
+        }
     }
     assert_eq!(&std::fs::read(&out).unwrap()[..4], b"\x89PNG");
     let err = String::from_utf8_lossy(&o.stderr);

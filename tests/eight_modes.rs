@@ -4,10 +4,12 @@
 //! one-switch controls at the nearest points of every branch of Φ0 written as degenerate
 //! three-switch controls, and a coarse grid of switching times).
 //!
-//! Known limit: within [`EDGE_ROWS`] grid steps of the box's edge the sweep can miss a
-//! solution sheet that enters the box from outside it (found at l = 0.5 in the corner
-//! at (−5.8, −2π): mode (3.1)(2) α = 1, β = 0 up to 20 % faster); such points are
-//! printed, not asserted.
+//! Known limit: a solution sheet that the chains of parents reach only through targets
+//! where the mode has no solution is found only as far as the lateral repair reaches
+//! (`REPAIR_PASSES` steps). At l = 0.5 this leaves a wedge along the bottom-left edge
+//! (25 of 10,201 targets, rows 0–5) where mode (3.1)(2) α = 1, β = 0 is up to 20 %
+//! faster than the answer; misses within [`EDGE_ROWS`] grid steps of the box's edge are
+//! printed, not asserted (see the README's Limitations).
 
 mod common;
 

@@ -428,3 +428,49 @@ fn a_neighbours_singular_extremal_certifies_where_the_chain_ends_short() {
         "{lo} … {hi}"
     );
 }
+
+#[test]
+fn where_the_search_ends_short_it_says_why_and_the_reason_is_true() {
+    // l = 0.5 on the 61×61 grid: (−2.513274, −5.654867) ends with M2's switchings bunching
+    // up towards T (the pattern of a singular arc); (1, 2) is certified.
+    use regionmap::status::ShortReason;
+    let arm = Arm::paper().with_l(0.5).unwrap();
+    let problem = regionmap::pipeline::Problem::builder()
+        .arm(arm)
+        .grid(61)
+        .build()
+        .unwrap();
+    let opts = regionmap::optimal::OptimumOptions::default();
+    let short = problem
+        .solve_optimal([-2.5132741228718345, -5.654866776461628])
+        .unwrap()
+        .analysis
+        .unwrap()
+        .optimum
+        .unwrap();
+    // Not certified, and the certificate itself says so: a violation above the tolerance.
+    assert!(!short.certificate.status.is_certified());
+    assert!(short.certificate.max_violation > opts.certify.violation_tol);
+    let n: usize = short.control.switch_counts().iter().sum();
+    match short.short {
+        // Another needle (two switchings) would pass the limit.
+        Some(ShortReason::MaxSwitchings) => assert!(n + 2 > optimal::MAX_SWITCHES, "{n}"),
+        Some(ShortReason::NegligibleGain) => assert!(short.needles > 0),
+        other => panic!("unexpected reason {other:?}: {:?}", short.note),
+    }
+    // Still a control that reaches the target.
+    let x =
+        integrate::final_state(&arm, [0.0; 4], &short.control, Tolerance::uniform(1e-13)).unwrap();
+    let goal = Endpoints::from_origin([-2.5132741228718345, -5.654866776461628]).x_target();
+    let miss = (0..4).fold(0.0f64, |m, i| m.max((x[i] - goal[i]).abs()));
+    assert!(miss <= 1e-9, "miss {miss}");
+    let certified = problem
+        .solve_optimal([1.0, 2.0])
+        .unwrap()
+        .analysis
+        .unwrap()
+        .optimum
+        .unwrap();
+    assert!(certified.certificate.status.is_certified());
+    assert_eq!(certified.short, None);
+}

@@ -258,6 +258,9 @@ def main():
     ap.add_argument("--l", type=float, nargs="*", default=[0.2, 0.5])
     ap.add_argument("--random", nargs="*", default=[],
                     help="L=COUNT: COUNT random targets at l = L (instead of the fixed thirteen)")
+    ap.add_argument("--targets", nargs="*", default=[],
+                    help="L:PHI1,PHI2: these targets (instead of the fixed thirteen), e.g. to "
+                         "re-run some of a --random table with more --intervals")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--tol", type=float, default=1e-4)
@@ -267,7 +270,10 @@ def main():
         for spec in a.random:
             l, count = spec.split("=")
             cases += [(float(l), tg) for tg in random_targets(int(count), a.seed)]
-    else:
+    for spec in a.targets:
+        l, tg = spec.split(":")
+        cases.append((float(l), tuple(float(x) for x in tg.split(","))))
+    if not cases:
         cases = [(l, tg) for l in a.l for tg in TARGETS]
     # regionmap one target at a time (its wall times are quoted), then IPOPT in parallel.
     jobs = []

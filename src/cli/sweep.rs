@@ -49,7 +49,8 @@ pub struct SweepArgs {
     pub figure: AngleFigureArgs,
     /// Certify every point's answer with the maximum principle and search the true
     /// optimum (adds the CSV columns pmp_status, T_opt, M1_switch_count, M2_switch_count,
-    /// gap, T_opt_pmp_status, T_opt_singular_arcs, T_opt_structure, T_opt_second_order).
+    /// gap, T_opt_pmp_status, T_opt_singular_arcs, T_opt_structure, T_opt_second_order,
+    /// T_opt_short_reason).
     #[arg(long)]
     pub optimal: bool,
     /// With --optimal: which three-switch solutions the search starts from at each node,

@@ -179,6 +179,12 @@ pub fn optimal_summary(sweep: &Sweep) -> String {
             s.short.len(),
             s.short[s.short.len() / 2]
         ));
+        let reasons: Vec<String> = s
+            .short_reasons
+            .iter()
+            .map(|(r, n)| format!("{n} {r}"))
+            .collect();
+        lines.push(format!("    why: {}", reasons.join(", ")));
     }
     lines.push(match s.worst_gap {
         Some((g, p)) => format!(

@@ -77,8 +77,9 @@ pub fn grid_csv(sweep: &Sweep, scale: Option<Scale>) -> Vec<u8> {
 /// Columns appended by `sweep --optimal`: the three-switch answer's certificate
 /// (`pmp_status`), the optimum found (`T_opt`, its sign changes per drive, `gap`), the
 /// optimum's own certificate, its number of singular arcs and its switching structure
-/// (`+-;+-+`: the pieces of M1, then of M2; `s` a singular arc).
-pub const OPTIMAL_HEADER: [&str; 9] = [
+/// (`+-;+-+`: the pieces of M1, then of M2; `s` a singular arc), its second-order
+/// verdict, and why the search ended short of a certified extremal (empty where it did not).
+pub const OPTIMAL_HEADER: [&str; 10] = [
     "pmp_status",
     "T_opt",
     "M1_switch_count",
@@ -88,6 +89,7 @@ pub const OPTIMAL_HEADER: [&str; 9] = [
     "T_opt_singular_arcs",
     "T_opt_structure",
     "T_opt_second_order",
+    "T_opt_short_reason",
 ];
 
 /// [`grid_csv`] streamed to a writer; with the [`OPTIMAL_HEADER`] columns when the sweep
@@ -169,6 +171,11 @@ pub fn write_grid_csv<W: Write>(
             row.push(o.map(|o| o.structure().key()).unwrap_or_default());
             row.push(
                 o.map(|o| o.second_order.status.to_string())
+                    .unwrap_or_default(),
+            );
+            row.push(
+                o.and_then(|o| o.short)
+                    .map(|r| r.to_string())
                     .unwrap_or_default(),
             );
         }

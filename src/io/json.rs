@@ -106,6 +106,7 @@ pub fn optimum_json(o: &Optimum, scale: Option<Scale>) -> Value {
         "singular_arcs": arcs,
         "needles": o.needles,
         "note": o.note,
+        "short_reason": o.short,
         "second_order": {
             "status": o.second_order.status,
             "min_eigenvalue": o.second_order.min_eigenvalue,

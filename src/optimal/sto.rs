@@ -25,7 +25,7 @@ use crate::integrate::{self, IntegrationError, Tolerance};
 use crate::integrate::{Sample, samples, verification_tol};
 use crate::model::{Arm, Endpoints};
 use crate::numerics::{backtrack, min_norm_solve};
-use crate::status::OptimumFailureKind;
+use crate::status::{OptimumFailureKind, ShortReason};
 
 /// Why no optimum could be reported.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -70,6 +70,8 @@ pub struct Optimum {
     /// Why the search stopped short of an extremal, when it did (e.g. the pattern of a
     /// singular arc: ever more switchings bunching up for ever smaller gains).
     pub note: Option<String>,
+    /// Why the search ended short of a certified extremal (`None` where it did not).
+    pub short: Option<ShortReason>,
     /// Iterations of the switching-time optimisation, all structures together.
     pub iterations: usize,
     /// When the relay search ended in chattering (switchings bunching up): the singular
@@ -592,6 +594,7 @@ fn search_from(
             needles,
             iterations,
             note: None,
+            short: None,
             singular: None,
             second_order: SecondOrder::bare(SecondOrderStatus::NotApplicable, "not tested"),
         })
@@ -624,6 +627,11 @@ fn search_from(
         if settled(&best) || needles == opts.max_needles || negligible {
             if !settled(&best) {
                 let (d, t) = best.certificate.violation_at.unwrap_or((0, 0.0));
+                best.short = Some(if negligible {
+                    ShortReason::NegligibleGain
+                } else {
+                    ShortReason::MaxNeedles
+                });
                 best.note = Some(if negligible {
                     format!(
                         "stopped: the last needle gained {gain:.1e} in T; remaining violation {:.1e} of σ{d} near t = {t:.4} \
@@ -639,9 +647,12 @@ fn search_from(
         // A needle where the maximum principle is violated most; narrower if the end
         // conditions cannot be restored after it.
         let Some((drive, t)) = best.certificate.violation_at else {
+            best.short = Some(ShortReason::Unlocated);
+            best.note = Some("stopped: the certificate names no time for a needle".into());
             break;
         };
         if best.control.switch_counts().iter().sum::<usize>() + 2 > MAX_SWITCHES {
+            best.short = Some(ShortReason::MaxSwitchings);
             best.note = Some(format!("stopped: more than {MAX_SWITCHES} switchings"));
             break;
         }
@@ -656,6 +667,7 @@ fn search_from(
             }
         }
         let Some(p) = next else {
+            best.short = Some(ShortReason::NeedleInfeasible);
             best.note = Some("stopped: no needle could be inserted feasibly".into());
             break;
         };
@@ -710,6 +722,7 @@ fn try_singular(arm: &Arm, e: &Endpoints, best: &mut Optimum, opts: &OptimumOpti
 /// best relay approach).
 fn attach_singular(best: &mut Optimum, s: SingularSolution) {
     let a = &s.control.arc;
+    best.short = None;
     best.note = Some(format!(
         "singular arc of M{} on [{:.6}, {:.6}] (torque {:.4} … {:.4}); the best relay control, with {} switchings, approaches it with T = {:.9}",
         a.drive,

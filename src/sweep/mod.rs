@@ -321,6 +321,8 @@ pub struct OptimalSummary {
     pub with_arc: usize,
     /// Remaining violations where the search ended short of an extremal.
     pub short: Vec<f64>,
+    /// Those points by why the search ended short.
+    pub short_reasons: std::collections::BTreeMap<crate::status::ShortReason, usize>,
     /// The largest gap `T/T_opt − 1` and where.
     pub worst_gap: Option<(f64, [f64; 2])>,
 }
@@ -349,6 +351,7 @@ impl Sweep {
             certified: 0,
             with_arc: 0,
             short: Vec::new(),
+            short_reasons: Default::default(),
             worst_gap: None,
         };
         for p in &solved {
@@ -366,6 +369,9 @@ impl Sweep {
                     s.with_arc += usize::from(o.singular.is_some());
                 } else {
                     s.short.push(o.certificate.max_violation);
+                    if let Some(r) = o.short {
+                        *s.short_reasons.entry(r).or_default() += 1;
+                    }
                 }
             }
             if let Some(g) = p.t_three_switch().and_then(|t| a.gap(t))
