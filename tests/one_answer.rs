@@ -135,6 +135,7 @@ fn solve_optimal_equals_the_optimal_sweep_at_grid_points() {
         assert_eq!(oa.certificate.status, ob.certificate.status);
         assert_eq!(a.pmp.status, b.pmp.status);
         assert_eq!(oa.second_order.status, ob.second_order.status);
+        assert_eq!(oa.short, ob.short);
         assert_eq!(a.extremals_found, b.extremals_found);
         assert!(a.extremals_found >= usize::from(oa.certificate.status.is_certified()));
     }

@@ -7,10 +7,12 @@ sharing no code with regionmap. Time is scaled, t = s·T, s in [0, 1], with N co
 intervals, piecewise-constant controls |M1| <= M1max, |M2| <= 1, four RK4 substeps per
 interval, rest-to-rest boundary conditions, objective T.
 
-IPOPT is started from four guesses: the section-2 closed form (the paper's own guess,
+IPOPT is started from five guesses: the section-2 closed form (the paper's own guess,
 shared with nothing of regionmap's search), zero torques for 1.3 times its T (nothing of
 regionmap's either), regionmap's three-switch answer, and regionmap's optimum (a polish,
-which shows whether a better optimum lies next to it). The best of them is compared with
+which shows whether a better optimum lies next to it), the states of all four a straight
+line from start to target; and regionmap's optimum once more with the states its
+controls give on the mesh ("ours+x"). The best of them is compared with
 regionmap's T_opt; switchings are counted as sign changes of the saturated controls
 (a passage through a singular arc from one sign to the other counts as one, on both
 sides), and singular arcs (stretches off the bounds) are compared by drive and ends.
@@ -101,7 +103,26 @@ def relay_guess(opt, n):
     return t, u
 
 
-def transcribe(l, target, n, guess):
+def simulated_states(l, n, guess):
+    """The states of the guess's controls on the mesh, by the transcription's own RK4."""
+    f = dynamics(l)
+    t0, u0 = guess
+    hs = t0 / n / 4
+    x = ca.DM.zeros(4)
+    xs = [x]
+    for k in range(n):
+        uk = ca.DM(u0[k])
+        for _ in range(4):
+            k1 = f(x, uk)
+            k2 = f(x + hs / 2 * k1, uk)
+            k3 = f(x + hs / 2 * k2, uk)
+            k4 = f(x + hs * k3, uk)
+            x = x + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        xs.append(x)
+    return xs
+
+
+def transcribe(l, target, n, guess, states=None):
     f = dynamics(l)
     opti = ca.Opti()
     X = opti.variable(4, n + 1)
@@ -130,7 +151,8 @@ def transcribe(l, target, n, guess):
     opti.set_initial(U, ca.DM(u0).T)
     for k in range(n + 1):
         s = k / n
-        opti.set_initial(X[:, k], ca.DM([s * target[0], 0, s * target[1], 0]))
+        x0 = states[k] if states is not None else ca.DM([s * target[0], 0, s * target[1], 0])
+        opti.set_initial(X[:, k], x0)
     opti.minimize(T)
     opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "max_iter": 3000, "tol": 1e-10})
     try:
@@ -202,14 +224,17 @@ def compare(job):
     guesses = {"sec2": section2_guess(tg, n), "zero": zero_guess(tg, n),
                "3sw": three_switch_guess(r, n), "ours": relay_guess(opt, n)}
     runs = {k: transcribe(l, tg, n, g) for k, g in guesses.items()}
+    # Our optimum again, its states simulated rather than a straight line.
+    runs["ours_x"] = transcribe(l, tg, n, guesses["ours"], simulated_states(l, n, guesses["ours"]))
     print(f"l = {l}, target {tg}: done", file=sys.stderr, flush=True)
     return {"l": l, "target": tg, "r": r, "secs": secs, "runs": runs, "n": n}
 
 
 def report(rows, tol):
     print(f"{'l':>4} {'target':>22} | {'T 3sw':>9} {'T_opt':>9} {'sw':>6} {'2nd order':>20} {'ms':>5} | "
-          f"{'DT sec2':>9} {'DT zero':>9} {'DT 3sw':>9} {'DT ours':>9} {'sw DT':>6} | {'T_opt-T_DT':>10} counts")
-    worst, bad, short, disagree, failed = -math.inf, [], [], [], []
+          f"{'DT sec2':>9} {'DT zero':>9} {'DT 3sw':>9} {'DT ours':>9} {'ours+x':>9} {'sw DT':>6} | "
+          f"{'T_opt-T_DT':>10} counts")
+    worst, bad, short, disagree, failed, uncertified = -math.inf, [], [], [], [], []
     for row in rows:
         r, opt, runs = row["r"], row["r"]["optimal"], row["runs"]
         ok = [x for x in runs.values() if x]
@@ -230,20 +255,30 @@ def report(rows, tol):
             if shortest_arc(opt) < mesh:
                 verdict = f"pulse {shortest_arc(opt):.1e} < mesh {mesh:.1e}"
                 short.append((row["l"], row["target"], sw, dt["switches"], shortest_arc(opt), mesh))
+            elif opt["pmp_status"] != "extremal":
+                # Our search ended short (switchings bunching where a singular arc lies):
+                # there is no extremal of ours to compare the counts of.
+                verdict = f"ours uncertified ({opt.get('short_reason')}); DT singular {dt['singular']}"
+                uncertified.append((row["l"], row["target"], sw, dt["switches"], opt.get("short_reason"),
+                                    dt["singular"]))
             else:
                 verdict = "DISAGREE"
                 disagree.append((row["l"], row["target"], sw, dt["switches"]))
         so = opt.get("second_order", {}).get("status", "?")
         print(f"{row['l']:>4} {str(row['target']):>22} | {r['T']:>9.6f} {opt['T']:>9.6f} {str(sw):>6} {so:>20} "
               f"{1000 * row['secs']:>5.0f} | {fmt(runs['sec2']):>9} {fmt(runs['zero']):>9} {fmt(runs['3sw']):>9} "
-              f"{fmt(runs['ours']):>9} {str(dt['switches']):>6} | {diff:>10.2e} {verdict}")
+              f"{fmt(runs['ours']):>9} {fmt(runs['ours_x']):>9} {str(dt['switches']):>6} | {diff:>10.2e} {verdict}")
     secs = sorted(row["secs"] for row in rows)
     print(f"\n{len(rows)} targets; IPOPT failed from every guess at {len(failed)}: {failed}")
     print(f"largest T_opt - T_DT: {worst:.2e}; above {tol:.0e} at {len(bad)}: {bad}")
-    print(f"switching counts agree at {len(rows) - len(failed) - len(short) - len(disagree)}; "
+    print(f"switching counts agree at {len(rows) - len(failed) - len(short) - len(disagree) - len(uncertified)}; "
           f"differ where a pulse is shorter than the DT mesh at {len(short)}:")
     for x in short:
         print(f"  l = {x[0]}, target {x[1]}: regionmap {x[2]}, DT {x[3]}, shortest arc {x[4]:.2e} < mesh {x[5]:.2e}")
+    print(f"differ where regionmap's search ended short of an extremal at {len(uncertified)}:")
+    for x in uncertified:
+        print(f"  l = {x[0]}, target {x[1]}: regionmap {x[2]} ({x[4]}), DT {x[3]}, DT's arcs off the bounds "
+              f"(drive, from, to) {x[5]}")
     print(f"differ otherwise at {len(disagree)}: {disagree}")
     if secs:
         print(f"solve --optimal wall time: median {1000 * statistics.median(secs):.0f} ms, "
