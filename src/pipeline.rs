@@ -537,23 +537,21 @@ impl Problem {
     }
 
     /// The answer for `target` by replaying the sweep, and (with `optimal`) the analysis
-    /// along its chain of parents. The replay on the local map runs while the local map
-    /// is checked for returning branches; in the rare case one may return, the replay is
-    /// done again on the problem's map.
+    /// along its chain of parents: on the local map, or on the problem's map where a branch
+    /// of the local one may come back into its box (at 31 of the 100 random comparison
+    /// targets at `l = 0.5`), checked first.
     fn replayed(&self, target: [f64; 2], optimal: bool) -> Result<TargetAnswer, ProblemError> {
         target_in_range(self.start, target)?;
         match self.local_boundary(target) {
             None => self.replay_on(&self.region_map()?, target, optimal),
             Some((b, outer)) => {
                 let map = RegionMap::new(b)?;
-                let (back, local) = rayon::join(
-                    || outer.is_some_and(|o| self.comes_back(&map.boundary, o)),
-                    || self.replay_on(&map, target, optimal),
-                );
-                if back {
+                // The detector before the replay: where a branch comes back, the replay
+                // on the local map would be thrown away.
+                if outer.is_some_and(|o| self.comes_back(&map.boundary, o)) {
                     self.replay_on(&self.region_map()?, target, optimal)
                 } else {
-                    local
+                    self.replay_on(&map, target, optimal)
                 }
             }
         }
