@@ -21,13 +21,14 @@ import argparse
 import json
 import math
 import multiprocessing
-import random
 import statistics
 import subprocess
 import sys
 import time
 
 import casadi as ca
+
+from targets import cases as cases_of
 
 I1, I2, M1MAX = 1.0 / 3.0, 1.0 / 3.0, 2.0
 J1 = I1 + 1.0
@@ -192,13 +193,6 @@ TARGETS = [(1.0, 2.0), (2.0, 1.0), (-1.0, 2.0), (3.0, -1.0), (0.5, 3.0), (2.0, 4
            (round(math.pi, 6), round(-4.0 * math.pi / 3.0, 6))]
 
 
-def random_targets(count, seed):
-    """Uniform in the default map's box [-2π, 2π]², rounded to 6 decimals."""
-    rng = random.Random(seed)
-    e = 2.0 * math.pi
-    return [(round(rng.uniform(-e, e), 6), round(rng.uniform(-e, e), 6)) for _ in range(count)]
-
-
 def counts_of(opt):
     """Sign changes of each drive (a passage through a singular arc counts as one)."""
     sw = [len(opt["M1_switches"]), len(opt["M2_switches"])]
@@ -300,14 +294,7 @@ def main():
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--tol", type=float, default=1e-4)
     a = ap.parse_args()
-    cases = []
-    if a.random:
-        for spec in a.random:
-            l, count = spec.split("=")
-            cases += [(float(l), tg) for tg in random_targets(int(count), a.seed)]
-    for spec in a.targets:
-        l, tg = spec.split(":")
-        cases.append((float(l), tuple(float(x) for x in tg.split(","))))
+    cases = cases_of(a.random, a.targets, a.seed)
     if not cases:
         cases = [(l, tg) for l in a.l for tg in TARGETS]
     # regionmap one target at a time (its wall times are quoted), then IPOPT in parallel.

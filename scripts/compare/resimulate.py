@@ -16,9 +16,10 @@ Standard library only.
 import argparse
 import json
 import math
-import random
 import subprocess
 import sys
+
+from targets import cases as cases_of
 
 I1, I2, M1MAX = 1.0 / 3.0, 1.0 / 3.0, 2.0
 J1 = I1 + 1.0
@@ -59,13 +60,6 @@ def end_error(l, target, opt, steps):
     return max(abs(x[i] - goal[i]) for i in range(4))
 
 
-def random_targets(count, seed):
-    """As direct_transcription.py: uniform in [−2π, 2π]², rounded to 6 decimals."""
-    rng = random.Random(seed)
-    e = 2.0 * math.pi
-    return [(round(rng.uniform(-e, e), 6), round(rng.uniform(-e, e), 6)) for _ in range(count)]
-
-
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--binary", default="target/release/regionmap")
@@ -74,13 +68,7 @@ def main():
     ap.add_argument("--targets", nargs="*", default=[])
     ap.add_argument("--steps", type=int, default=4000, help="RK4 steps per arc")
     a = ap.parse_args()
-    cases = []
-    for spec in a.random:
-        l, count = spec.split("=")
-        cases += [(float(l), tg) for tg in random_targets(int(count), a.seed)]
-    for spec in a.targets:
-        l, tg = spec.split(":")
-        cases.append((float(l), tuple(float(x) for x in tg.split(","))))
+    cases = cases_of(a.random, a.targets, a.seed)
     worst, singular, failed = 0.0, [], []
     for l, tg in cases:
         out = subprocess.run([a.binary, "solve", "--l", str(l), "--target", f"{tg[0]},{tg[1]}",
