@@ -1,0 +1,186 @@
+//! The order of the singular arcs that the relay search approaches, measured from the model
+//! equations alone: `σ_d`'s time derivatives along the state–costate flow with the torques
+//! held, by finite differences of an RK4 integration (no code of regionmap's singular-arc
+//! solver). On an arc of order 1, `σ_d'' = A + B·M_d` with `B ≠ 0` gives the singular torque
+//! `−A/B`; on an arc of order 2, `B ≡ 0` and `σ_d'''' = A₄ + B₄·M_d` gives it.
+//!
+//! - l = 0.5, (1, −3): M1's switchings bunch where regionmap computes a singular arc of M1
+//!   (order 1). The independent order-1 torque at the bunch must lie in the arc's torque range.
+//! - l = 0.5, (−2.513274, −5.654867): M2's switchings bunch up to T and the search ends short.
+//!   There `∂σ2''/∂M2` nearly vanishes, `∂σ2''''/∂M2 < 0` (the generalised Legendre–Clebsch
+//!   condition of order 2) and the order-2 torque is admissible and close to the bunch's mean
+//!   torque: an arc of order 2, whose junctions with bang arcs chatter — not a relay control
+//!   with finitely many switchings, and not the order-1 arc regionmap computes.
+
+use regionmap::control::Relay;
+use regionmap::model::dynamics::{costate_rhs, rhs, switching_function};
+use regionmap::model::{Arm, Endpoints};
+
+type Z = [f64; 8];
+
+fn flow(arm: &Arm, z: &Z, m: [f64; 2]) -> Z {
+    let (x, lam) = ([z[0], z[1], z[2], z[3]], [z[4], z[5], z[6], z[7]]);
+    let f = rhs(arm, &x, &m);
+    let g = costate_rhs(arm, &x, &lam, &m);
+    [f[0], f[1], f[2], f[3], g[0], g[1], g[2], g[3]]
+}
+
+/// `z` carried by the flow with torques `m` for a time `dt` (either sign), RK4.
+fn advance(arm: &Arm, z: &Z, m: [f64; 2], dt: f64) -> Z {
+    let n = ((dt.abs() / 1e-4).ceil() as usize).max(1);
+    let h = dt / n as f64;
+    let add = |a: &Z, b: &Z, s: f64| -> Z { std::array::from_fn(|i| a[i] + s * b[i]) };
+    let mut z = *z;
+    for _ in 0..n {
+        let k1 = flow(arm, &z, m);
+        let k2 = flow(arm, &add(&z, &k1, h / 2.0), m);
+        let k3 = flow(arm, &add(&z, &k2, h / 2.0), m);
+        let k4 = flow(arm, &add(&z, &k3, h), m);
+        z = std::array::from_fn(|i| z[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+    }
+    z
+}
+
+fn sigma(arm: &Arm, z: &Z, d: usize) -> f64 {
+    switching_function(arm, &[z[0], z[1], z[2], z[3]], &[z[4], z[5], z[6], z[7]], d)
+}
+
+/// `(σ_d'', σ_d'''')` along the flow with `m` held (central differences, step `h`).
+fn derivatives(arm: &Arm, z: &Z, m: [f64; 2], d: usize, h: f64) -> (f64, f64) {
+    let s: Vec<f64> = (-2..=2)
+        .map(|k| sigma(arm, &advance(arm, z, m, k as f64 * h), d))
+        .collect();
+    let d2 = (s[1] - 2.0 * s[2] + s[3]) / (h * h);
+    let d4 = (s[0] - 4.0 * s[1] + 6.0 * s[2] - 4.0 * s[3] + s[4]) / h.powi(4);
+    (d2, d4)
+}
+
+/// At the middle of every arc of `u` on `[from, to]`: `(t, B, M*₁, B₄, M*₂)` of drive `d`,
+/// with `B = ∂σ_d''/∂M_d`, `B₄ = ∂σ_d''''/∂M_d` and the order-1 and order-2 singular torques.
+fn probe(
+    arm: &Arm,
+    e: &Endpoints,
+    u: &Relay,
+    lambda0: [f64; 4],
+    d: usize,
+    from: f64,
+    to: f64,
+) -> Vec<[f64; 5]> {
+    let x0 = e.x0();
+    let mut z: Z = [
+        x0[0], x0[1], x0[2], x0[3], lambda0[0], lambda0[1], lambda0[2], lambda0[3],
+    ];
+    let (mut now, mut out) = (0.0, Vec::new());
+    for w in u.boundaries().windows(2) {
+        let (mid, m) = (0.5 * (w[0] + w[1]), u.torque(0.5 * (w[0] + w[1])));
+        z = advance(arm, &z, m, mid - now);
+        now = mid;
+        if (from..=to).contains(&mid) {
+            let h = 0.02f64.min(0.25 * (w[1] - w[0]));
+            let at = |v: f64| {
+                let mut mv = m;
+                mv[d] = v;
+                derivatives(arm, &z, mv, d, h)
+            };
+            let ((a2, a4), (c2, c4)) = (at(0.0), at(1.0));
+            let (b2, b4) = (c2 - a2, c4 - a4);
+            out.push([mid, b2, -a2 / b2, b4, -a4 / b4]);
+        }
+        z = advance(arm, &z, m, w[1] - now);
+        now = w[1];
+    }
+    out
+}
+
+fn optimum(l: f64, target: [f64; 2]) -> (Arm, Endpoints, regionmap::optimal::Optimum) {
+    let arm = Arm::paper().with_l(l).unwrap();
+    let problem = regionmap::pipeline::Problem::builder()
+        .arm(arm)
+        .grid(61)
+        .build()
+        .unwrap();
+    let o = problem
+        .solve_optimal(target)
+        .unwrap()
+        .analysis
+        .unwrap()
+        .optimum
+        .unwrap();
+    (arm, Endpoints::from_origin(target), o)
+}
+
+#[test]
+fn the_order_1_torque_at_an_m1_bunch_lies_in_the_computed_singular_arc() {
+    let (arm, e, o) = optimum(0.5, [1.0, -3.0]);
+    let arc = &o
+        .singular
+        .as_ref()
+        .expect("a singular arc of M1")
+        .control
+        .arc;
+    assert_eq!(arc.drive, 1);
+    let rows = probe(
+        &arm,
+        &e,
+        &o.control,
+        o.certificate.lambda0,
+        0,
+        arc.t_entry,
+        arc.t_exit,
+    );
+    assert!(rows.len() >= 3, "{rows:?}");
+    let [lo, hi] = arc.torque_range;
+    for r in &rows {
+        println!("t {:.4}: B {:+.3e}, M1* (order 1) {:+.4}", r[0], r[1], r[2]);
+        assert!(r[1] > 0.1, "Kelley coefficient {r:?}");
+        assert!(
+            r[2] >= lo - 0.05 && r[2] <= hi + 0.05,
+            "{r:?} outside [{lo}, {hi}]"
+        );
+    }
+}
+
+#[test]
+fn an_m2_bunch_up_to_t_approaches_a_singular_arc_of_order_2() {
+    let (arm, e, o) = optimum(0.5, [-2.5132741228718345, -5.654866776461628]);
+    assert!(!o.certificate.status.is_certified(), "{:?}", o.note);
+    let u = &o.control;
+    let sw = u.switches(1);
+    // The bunch: from the third switching of M2 to T (its pulses are 0.02–0.04 wide).
+    let (from, to) = (sw[2], u.t_final());
+    let rows = probe(&arm, &e, u, o.certificate.lambda0, 1, from, to);
+    assert!(rows.len() >= 6, "{rows:?}");
+    // The relay's mean torque of M2 over the bunch.
+    let cuts: Vec<f64> = std::iter::once(from)
+        .chain(sw[3..].iter().copied())
+        .chain([to])
+        .collect();
+    let mean = cuts
+        .windows(2)
+        .map(|w| u.torque(0.5 * (w[0] + w[1]))[1] * (w[1] - w[0]))
+        .sum::<f64>()
+        / (to - from);
+    // The arcs inside the bunch (the last one meets T and the finite differences there
+    // reach past it).
+    let inner = &rows[..rows.len() - 1];
+    let mut m2: Vec<f64> = inner.iter().map(|r| r[4]).collect();
+    m2.sort_by(f64::total_cmp);
+    let median = m2[m2.len() / 2];
+    for r in inner {
+        println!(
+            "t {:.4}: B {:+.2e}, M2* (order 1) {:+.3e}; B4 {:+.3e}, M2* (order 2) {:+.4}",
+            r[0], r[1], r[2], r[3], r[4]
+        );
+        assert!(r[1].abs() <= 1e-3 * r[3].abs(), "not of order 2: {r:?}");
+        assert!(
+            r[3] < 0.0,
+            "Legendre–Clebsch condition of order 2 fails: {r:?}"
+        );
+        assert!(
+            r[4] > -1.0 && r[4] < 0.0,
+            "order-2 torque not admissible: {r:?}"
+        );
+    }
+    println!("order-2 torque median {median:.4}, the relay's mean torque on the bunch {mean:.4}");
+    assert!((median - mean).abs() <= 0.15, "{median} vs {mean}");
+}
