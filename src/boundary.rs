@@ -117,6 +117,20 @@ pub struct Branch {
     pub points: Vec<BoundaryPoint>,
     /// How it ends.
     pub end: BranchEnd,
+    /// Where the continuation stood when it left the box, for [`extend`].
+    pub resume: Option<Resume>,
+}
+
+/// The state of a branch's continuation when it left its box: enough to go on to a larger
+/// box exactly as a trace over that box would.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Resume {
+    /// Points of the branch before the edge point (the start and the interior ones).
+    pub interior: usize,
+    /// The first point found outside the box (not part of the branch).
+    pub beyond: BoundaryPoint,
+    /// The continuation's step length in the `(t1, t2)` plane when it found `beyond`.
+    pub h: f64,
 }
 
 /// The four branches of Φ0(l) from one start, in the order of [`OneSwitchMode::all`].
@@ -358,13 +372,8 @@ pub fn trace_branch(
     let mut points = vec![origin];
     let aim = 0.75 * opts.max_spacing;
     let dist = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
-    let failed = |points: Vec<BoundaryPoint>, t_fixed: f64, err: BoundaryFailure| Branch {
-        mode,
-        points,
-        end: BranchEnd::Failed {
-            t_fixed,
-            reason: err.to_string(),
-        },
+    let failed = |points: Vec<BoundaryPoint>, t_fixed: f64, err: BoundaryFailure| {
+        failed_branch(mode, points, t_fixed, err, None)
     };
     // First point: t2 fixed, t1 from the l = 0 value t1 = t2; shrink until close enough.
     let mut t2 = 0.05;
@@ -394,7 +403,21 @@ pub fn trace_branch(
     points.push(first);
     // Step length in the (t1, t2) plane.
     let h = (first.t_solved.hypot(first.t_fixed)) * aim / dist(first.phi, start).max(1e-300);
-    let beyond = match continue_branch(
+    to_the_edge(arm, start, mode, points, h, opts)
+}
+
+/// The branch from `points` (the start and at least one point, all inside the box) on to
+/// the box edge, by [`continue_branch`] with step `h`, and its edge point.
+fn to_the_edge(
+    arm: &Arm,
+    start: [f64; 2],
+    mode: OneSwitchMode,
+    mut points: Vec<BoundaryPoint>,
+    h: f64,
+    opts: &TraceOptions,
+) -> Branch {
+    let e = opts.extent;
+    let (beyond, h) = match continue_branch(
         arm,
         start,
         mode,
@@ -404,9 +427,14 @@ pub fn trace_branch(
         opts,
         |p| outside(p.phi, start, e) > 0.0,
     ) {
-        Ok((p, _)) => p,
-        Err((t_fixed, err)) => return failed(points, t_fixed, err),
+        Ok(found) => found,
+        Err((t_fixed, err)) => return failed_branch(mode, points, t_fixed, err, None),
     };
+    let resume = Some(Resume {
+        interior: points.len(),
+        beyond,
+        h,
+    });
     let last = *points.last().expect("the start and the first point");
     match edge_point(arm, start, mode, last, beyond, opts) {
         Ok(q) => {
@@ -415,9 +443,87 @@ pub fn trace_branch(
                 mode,
                 points,
                 end: BranchEnd::Edge,
+                resume,
             }
         }
-        Err(err) => failed(points, beyond.t_fixed, err),
+        Err(err) => failed_branch(mode, points, beyond.t_fixed, err, resume),
+    }
+}
+
+fn failed_branch(
+    mode: OneSwitchMode,
+    points: Vec<BoundaryPoint>,
+    t_fixed: f64,
+    err: BoundaryFailure,
+    resume: Option<Resume>,
+) -> Branch {
+    Branch {
+        mode,
+        points,
+        end: BranchEnd::Failed {
+            t_fixed,
+            reason: err.to_string(),
+        },
+        resume,
+    }
+}
+
+/// `branch`, traced over a box of half-width at most `opts.extent`, continued to the edge
+/// of the box of half-width `opts.extent`: the same branch as [`trace_branch`] over that
+/// box (the continuation goes on from where it left the smaller box), without tracing the
+/// inner part again.
+pub fn extend_branch(arm: &Arm, start: [f64; 2], branch: &Branch, opts: &TraceOptions) -> Branch {
+    let Some(r) = branch.resume else {
+        // It failed inside the smaller box: so does a trace over the larger one.
+        return branch.clone();
+    };
+    let mut points = branch.points[..r.interior].to_vec();
+    let last = *points.last().expect("the start and the first point");
+    if outside(r.beyond.phi, start, opts.extent) > 0.0 {
+        // The same point leaves the larger box: only its edge point differs.
+        return match edge_point(arm, start, branch.mode, last, r.beyond, opts) {
+            Ok(q) => {
+                points.push(q);
+                Branch {
+                    mode: branch.mode,
+                    points,
+                    end: BranchEnd::Edge,
+                    resume: Some(r),
+                }
+            }
+            Err(err) => failed_branch(branch.mode, points, r.beyond.t_fixed, err, Some(r)),
+        };
+    }
+    // As `continue_branch` goes on after a point that does not stop it.
+    let d = (r.beyond.phi[0] - last.phi[0]).hypot(r.beyond.phi[1] - last.phi[1]);
+    let h = r.h * (0.75 * opts.max_spacing / d.max(1e-300)).clamp(0.5, 2.0);
+    points.push(r.beyond);
+    to_the_edge(arm, start, branch.mode, points, h, opts)
+}
+
+/// [`extend_branch`] for every branch of `b`, in parallel: the boundary [`trace`] gives
+/// over the box of half-width `opts.extent` (at least `b.extent`).
+///
+/// ```
+/// use regionmap::{boundary::{self, TraceOptions}, model::Arm};
+/// let arm = Arm::paper().with_l(0.5).unwrap();
+/// let small = TraceOptions { extent: 2.0, ..TraceOptions::default() };
+/// let large = TraceOptions { extent: 3.0, ..TraceOptions::default() };
+/// let b = boundary::trace(&arm, [0.0, 0.0], &small);
+/// assert_eq!(boundary::extend(&arm, &b, &large), boundary::trace(&arm, [0.0, 0.0], &large));
+/// ```
+pub fn extend(arm: &Arm, b: &Boundary, opts: &TraceOptions) -> Boundary {
+    assert!(opts.extent >= b.extent, "extend: the box must not shrink");
+    let branches = b
+        .branches
+        .par_iter()
+        .map(|br| extend_branch(arm, b.start, br, opts))
+        .collect();
+    Boundary {
+        arm: *arm,
+        start: b.start,
+        extent: opts.extent,
+        branches,
     }
 }
 

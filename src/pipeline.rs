@@ -544,16 +544,14 @@ impl Problem {
         target_in_range(self.start, target)?;
         match self.local_boundary(target) {
             None => self.replay_on(&self.region_map()?, target, optimal),
-            Some((b, outer)) => {
-                let map = RegionMap::new(b)?;
-                // The detector before the replay: where a branch comes back, the replay
-                // on the local map would be thrown away.
-                if outer.is_some_and(|o| self.comes_back(&map.boundary, o)) {
-                    self.replay_on(&self.region_map()?, target, optimal)
-                } else {
-                    self.replay_on(&map, target, optimal)
-                }
+            // The detector before the replay: where a branch comes back, the replay on
+            // the local map would be thrown away; the local branches then go on to the
+            // problem's box (the boundary traced over it at once, not traced twice).
+            Some((b, Some(outer))) if self.comes_back(&b, outer) => {
+                let whole = boundary::extend(&self.arm, &b, &self.trace_options(outer));
+                self.replay_on(&RegionMap::new(whole)?, target, optimal)
             }
+            Some((b, _)) => self.replay_on(&RegionMap::new(b)?, target, optimal),
         }
     }
 
@@ -610,9 +608,9 @@ impl Problem {
         })
     }
 
-    /// The analysis of `target` as the optimal sweep makes it: from its parent's (or
-    /// anchor's) tree analysis, then repaired from its neighbours' (a grid target's eight,
-    /// the corners of the cell around any other target).
+    /// The analysis of `target` as the optimal sweep makes it: of its answer, from its
+    /// parent's (or anchor's) tree analysis, then repaired from its neighbours' (a grid
+    /// target's eight, the corners of the cell around any other target).
     fn analysis_of(
         &self,
         replay: &mut Replay,
@@ -628,21 +626,16 @@ impl Problem {
             None => lattice.cell(target),
         };
         let mut wanted = neighbours.clone();
-        wanted.extend(node.or(parent));
-        let tree = replay.tree_analyses(&wanted, node, &oopts);
+        wanted.extend(parent);
+        let tree = replay.tree_analyses(&wanted, &oopts);
         let get = |c: &Node| tree.get(c).and_then(Option::as_ref);
         let e = Endpoints {
             start: self.start,
             target,
         };
-        let own = match node {
-            Some(n) => get(&n)?.clone(),
-            None => {
-                let answer = Some(answer).filter(|a| sweep::analysable(a))?;
-                let pa = parent.as_ref().and_then(get);
-                sweep::analyse_node(&self.arm, &e, answer, pa, &oopts).ok()?
-            }
-        };
+        let answer = Some(answer).filter(|a| sweep::analysable(a))?;
+        let pa = parent.as_ref().and_then(get);
+        let own = sweep::analyse_node(&self.arm, &e, answer, pa, &oopts).ok()?;
         let nbs: Vec<&Analysis> = neighbours.iter().filter_map(get).collect();
         Some(sweep::repair_optimum(&self.arm, &e, &own, &nbs, &oopts).unwrap_or(own))
     }

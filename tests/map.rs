@@ -300,3 +300,43 @@ fn map_classification_picks_the_solvable_kind_at_l_0_5() {
     .unwrap();
     assert!(r <= 1e-10);
 }
+
+/// A trace over a small box, extended to a larger one, is the trace over the larger box
+/// point for point (what `solve` relies on where a local branch comes back into its box):
+/// random arms, starts and box sizes, against tracing the larger box at once.
+#[test]
+fn a_trace_extended_to_a_larger_box_is_the_trace_over_that_box() {
+    let mut rng = Rng::new(7);
+    let mut reached = 0;
+    for _ in 0..6 {
+        let l = rng.uniform(0.0, 0.6);
+        let arm = Arm::paper().with_l(l).unwrap();
+        let start = [rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)];
+        let small = TraceOptions {
+            extent: rng.uniform(0.3, 3.0),
+            ..TraceOptions::default()
+        };
+        let large = TraceOptions {
+            extent: small.extent + rng.uniform(0.0, 3.5),
+            ..TraceOptions::default()
+        };
+        let b = boundary::trace(&arm, start, &small);
+        let whole = boundary::trace(&arm, start, &large);
+        reached += whole
+            .branches
+            .iter()
+            .filter(|br| br.end == BranchEnd::Edge)
+            .count();
+        assert_eq!(
+            boundary::extend(&arm, &b, &large),
+            whole,
+            "l = {l}, start {start:?}, boxes {} and {}",
+            small.extent,
+            large.extent
+        );
+    }
+    assert!(
+        reached >= 16,
+        "only {reached} of 24 branches reach the larger box's edge"
+    );
+}

@@ -11,6 +11,7 @@ use regionmap::model::Arm;
 use regionmap::modes::Region;
 use regionmap::pipeline::{Problem, Silent};
 use regionmap::status::PointStatus;
+use regionmap::sweep;
 
 fn cli(args: &[String]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_regionmap"))
@@ -114,20 +115,36 @@ fn solve_equals_the_sweep_at_grid_points() {
     }
 }
 
+/// The optimum of `solve --optimal` equals the optimal sweep's at grid points: a few
+/// spread over the grid, every node whose three-switch answer the lateral repair changed
+/// (its analysis is of the final answer, its children's of the tree value) and every child
+/// of one.
 #[test]
 fn solve_optimal_equals_the_optimal_sweep_at_grid_points() {
     let arm = Arm::paper().with_l(0.5).unwrap();
-    let problem = Problem::builder()
-        .arm(arm)
-        .grid(9)
-        .extent(3.0)
-        .build()
-        .unwrap();
+    let problem = Problem::builder().arm(arm).grid(21).build().unwrap();
     let ms = problem.sweep_optimal(&Silent).unwrap();
-    for k in [1, 12, 30, 44, 58, 70, 79] {
-        let p = &ms.sweep.points[k];
+    let sw = &ms.sweep;
+    let regions: Vec<_> = sw.points.iter().map(|p| p.region).collect();
+    let parents = sweep::parents(&sw.lattice, &regions);
+    let repaired: Vec<usize> = sw.tree_values.keys().copied().collect();
+    assert!(
+        repaired.len() >= 5,
+        "the repair changed {} nodes",
+        repaired.len()
+    );
+    let mut picks = vec![1, 30, 100, 170, 250, 330, 400];
+    picks.extend(&repaired);
+    picks.extend((0..parents.len()).filter(|&k| parents[k].is_some_and(|p| repaired.contains(&p))));
+    picks.sort_unstable();
+    picks.dedup();
+    for k in picks {
+        let p = &sw.points[k];
         let t = problem.solve_optimal(p.phi).unwrap();
-        let (a, b) = (t.analysis.as_ref().unwrap(), p.optimal.as_ref().unwrap());
+        let (Some(a), Some(b)) = (t.analysis.as_ref(), p.optimal.as_ref()) else {
+            assert!(t.analysis.is_none() && p.optimal.is_none(), "point {k}");
+            continue;
+        };
         let (oa, ob) = (a.optimum.as_ref().unwrap(), b.optimum.as_ref().unwrap());
         assert_eq!(oa.t_final, ob.t_final, "point {k}");
         assert_eq!(oa.switch_counts(), ob.switch_counts());

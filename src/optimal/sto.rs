@@ -600,7 +600,9 @@ fn search_from(
         })
     };
     let mut iterations = 0;
-    let mut best = finish(normalized(&point.0.relay()), 0, 0)?;
+    // The start itself is verified and certified only where no optimised point beats it.
+    let start = normalized(&point.0.relay());
+    let mut best: Option<Optimum> = None;
     let settled = |o: &Optimum| o.settled(opts);
     for needles in 0..=opts.max_needles {
         let (found, it) = optimise_structure(arm, e, point, opts)?;
@@ -615,17 +617,19 @@ fn search_from(
             found = optimise_structure(arm, e, (p, jp), opts)?.0;
         }
         let candidate = finish(normalized(&found.relay()), needles, iterations)?;
-        let gain = best.t_final - candidate.t_final;
+        let gain = best.as_ref().map_or(start.t_final(), |b| b.t_final) - candidate.t_final;
         let usable = candidate.residual <= opts.residual_tol;
-        if usable && gain >= -1e-12 {
-            best = candidate;
-        }
+        let best = match best {
+            _ if usable && gain >= -1e-12 => best.insert(candidate),
+            Some(ref mut b) => b,
+            None => best.insert(finish(start.clone(), 0, 0)?),
+        };
         // Stop when certified, out of needles, or when a needle bought (next to) nothing:
         // ever smaller gains from ever more switches mark a singular arc, where relay
         // controls only approach the optimum.
         let negligible = needles > 0 && !(usable && gain > 1e-8 * best.t_final);
-        if settled(&best) || needles == opts.max_needles || negligible {
-            if !settled(&best) {
+        if settled(best) || needles == opts.max_needles || negligible {
+            if !settled(best) {
                 let (d, t) = best.certificate.violation_at.unwrap_or((0, 0.0));
                 best.short = Some(if negligible {
                     ShortReason::NegligibleGain
@@ -673,6 +677,7 @@ fn search_from(
         };
         point = p;
     }
+    let mut best = best.expect("the loop runs at least once");
     best.iterations = iterations;
     if singular && !settled(&best) {
         try_singular(arm, e, &mut best, opts);

@@ -96,6 +96,10 @@ pub struct Sweep {
     pub lattice: Lattice,
     /// Row-major by φ2ᵀ then φ1ᵀ: index `j·n + i` holds node `(2i − d, 2j − d)`.
     pub points: Vec<GridPoint>,
+    /// The tree value (solved from the parent, before the lateral repair) of every point
+    /// whose answer the repair changed, by index: the optimal sweep's continuation runs
+    /// on tree values.
+    pub tree_values: std::collections::BTreeMap<usize, Answer>,
 }
 
 impl Sweep {
@@ -276,6 +280,7 @@ pub fn sweep(map: &RegionMap, opts: &SweepOptions, progress: &dyn Progress) -> S
     let mut answers = solve_forest(&ctx, &targets, &regions, &parents, &|| progress.tick());
     progress.done();
     let mut dirty = vec![true; n2];
+    let mut tree_values = std::collections::BTreeMap::new();
     for _ in 0..REPAIR_PASSES {
         progress.phase(
             Phase::Repair,
@@ -285,13 +290,14 @@ pub fn sweep(map: &RegionMap, opts: &SweepOptions, progress: &dyn Progress) -> S
         progress.done();
         dirty = vec![false; n2];
         for (k, a) in updates {
-            answers[k] = Some(a);
+            let old = answers[k].replace(a).expect("only answers are repaired");
+            tree_values.entry(k).or_insert(old);
             for c in lattice.neighbours(lattice.node(k)) {
                 dirty[lattice.index(c).expect("inside")] = true;
             }
         }
     }
-    for a in answers.iter_mut().flatten() {
+    for a in answers.iter_mut().flatten().chain(tree_values.values_mut()) {
         a.forget_linearizations();
     }
     let points = answers
@@ -304,7 +310,11 @@ pub fn sweep(map: &RegionMap, opts: &SweepOptions, progress: &dyn Progress) -> S
             optimal: None,
         })
         .collect();
-    Sweep { lattice, points }
+    Sweep {
+        lattice,
+        points,
+        tree_values,
+    }
 }
 
 /// Counts over an analysed grid (`sweep --optimal`), of the solved targets other than the

@@ -10,9 +10,13 @@
 //! the fastest certified optimum so far (all of them while none is certified) and whose structure is
 //! not that of an optimum certified here already. Distinct results (structure, or T by more
 //! than 1e-9 relative) are kept; the fastest is reported, and the others are carried on
-//! to the node's children. These are the tree values; the reported analysis is then
-//! repaired once from the neighbours' tree values ([`repair_optimum`]), in the sweep and
-//! for one target alike.
+//! to the node's children. These are the tree analyses, each of the node's three-switch
+//! tree value (its answer before the lateral repair, so that one target's replay needs
+//! no final answers along its chain); a node's own analysis is of its final answer (the
+//! same where the repair changed nothing), then repaired once from the neighbours' tree
+//! analyses ([`repair_optimum`]), in the sweep and for one target alike.
+
+use std::collections::BTreeMap;
 
 use rayon::prelude::*;
 
@@ -312,8 +316,12 @@ fn pick(found: Vec<Optimum>) -> (Option<Optimum>, usize, Vec<Relay>) {
 }
 
 /// Adds the maximum-principle analysis to every solved point of `sweep` (not the start),
-/// node after parent on the sweep's continuation tree, in parallel. The outcome does not
-/// depend on the number of threads.
+/// in parallel; the outcome does not depend on the number of threads. The tree analyses
+/// run node after parent on the sweep's continuation tree, each from the node's tree value
+/// (its three-switch answer before the lateral repair, as `solve` can replay it along one
+/// chain); a node's own analysis is that, or where the repair changed its answer, the
+/// analysis of its final answer from its parent's tree analysis; then it is repaired from
+/// its neighbours' tree analyses ([`repair_optimum`]).
 pub fn analyse_sweep(
     map: &RegionMap,
     sweep: &mut Sweep,
@@ -325,40 +333,56 @@ pub fn analyse_sweep(
     let parents = parents(&lattice, &regions);
     let arm = map.boundary.arm;
     let points = &sweep.points;
+    let trees = &sweep.tree_values;
+    let endpoints = |k: usize| Endpoints {
+        start: lattice.start,
+        target: points[k].phi,
+    };
+    let analysed = |answer: Option<&Answer>, parent: Option<&Analysis>, k: usize| {
+        let answer = answer.filter(|a| analysable(a))?;
+        analyse_node(&arm, &endpoints(k), answer, parent, opts)
+            .ok()
+            .map(|a| Box::new(a.compact()))
+    };
     let analyses = over_tree(
         &parents,
         |k, parent: Option<&Option<Box<Analysis>>>| {
-            let answer = points[k].answer.as_ref().filter(|a| analysable(a))?;
-            let e = Endpoints {
-                start: lattice.start,
-                target: points[k].phi,
-            };
-            let pa = parent.and_then(Option::as_ref).map(|b| &**b);
-            analyse_node(&arm, &e, answer, pa, opts)
-                .ok()
-                .map(|a| Box::new(a.compact()))
+            let answer = trees.get(&k).or(points[k].answer.as_ref());
+            analysed(answer, parent.and_then(Option::as_deref), k)
         },
         tick,
     );
-    let repaired = repair_sweep(&arm, &lattice, points, &analyses, opts);
+    let finals: BTreeMap<usize, Option<Box<Analysis>>> = trees
+        .keys()
+        .copied()
+        .collect::<Vec<_>>()
+        .into_par_iter()
+        .map(|k| {
+            let parent = parents[k].and_then(|p| analyses[p].as_deref());
+            (k, analysed(points[k].answer.as_ref(), parent, k))
+        })
+        .collect();
+    let own = |k: usize| finals.get(&k).unwrap_or(&analyses[k]).as_deref();
+    let repaired = repair_sweep(&arm, &lattice, points, own, &analyses, opts);
     for (p, a) in sweep.points.iter_mut().zip(repaired) {
         p.optimal = a;
     }
 }
 
-/// [`repair_optimum`] at every analysed node from its grid neighbours' tree analyses
-/// (one Jacobi pass: every node reads the tree values only), in parallel.
-fn repair_sweep(
+/// [`repair_optimum`] at every analysed node (`own`) from its grid neighbours' tree
+/// analyses (one Jacobi pass: every node reads the tree values only), in parallel.
+fn repair_sweep<'a>(
     arm: &Arm,
     lattice: &Lattice,
     points: &[super::GridPoint],
+    own: impl Fn(usize) -> Option<&'a Analysis> + Sync,
     analyses: &[Option<Box<Analysis>>],
     opts: &OptimumOptions,
 ) -> Vec<Option<Box<Analysis>>> {
     (0..analyses.len())
         .into_par_iter()
         .map(|k| {
-            let own = analyses[k].as_ref()?;
+            let own = own(k)?;
             let nbs: Vec<&Analysis> = lattice
                 .neighbours(lattice.node(k))
                 .filter_map(|c| analyses[lattice.index(c)?].as_deref())
@@ -367,10 +391,10 @@ fn repair_sweep(
                 start: lattice.start,
                 target: points[k].phi,
             };
-            Some(match repair_optimum(arm, &e, own, &nbs, opts) {
-                Some(a) => Box::new(a.compact()),
+            Some(Box::new(match repair_optimum(arm, &e, own, &nbs, opts) {
+                Some(a) => a.compact(),
                 None => own.clone(),
-            })
+            }))
         })
         .collect()
 }

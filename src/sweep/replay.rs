@@ -3,7 +3,8 @@
 //! from its parent's) of the nodes within [`super::REPAIR_PASSES`] steps of
 //! it, through the repair passes; so the replay classifies those nodes, follows their
 //! chains of parents, solves the chains in parallel (each node after its parent), then
-//! runs the repair passes on the shrinking windows.
+//! runs the repair passes on the shrinking windows. The tree values are kept: the
+//! optimal sweep's tree analyses run on them.
 
 use std::collections::{BTreeSet, HashMap};
 
@@ -28,6 +29,7 @@ pub struct Replay<'a> {
     in_grid: bool,
     regions: HashMap<Node, Option<Region>>,
     finals: HashMap<Node, Option<Answer>>,
+    trees: HashMap<Node, Option<Answer>>,
 }
 
 impl<'a> Replay<'a> {
@@ -49,6 +51,7 @@ impl<'a> Replay<'a> {
             in_grid,
             regions: HashMap::new(),
             finals: HashMap::new(),
+            trees: HashMap::new(),
         }
     }
 
@@ -153,6 +156,9 @@ impl<'a> Replay<'a> {
         let targets: Vec<[f64; 2]> = order.iter().map(|&c| lattice.target(c)).collect();
         let tree = solve_forest(ctx, &targets, &regions, &parents, &|| {});
         let mut current: HashMap<Node, Option<Answer>> = order.iter().copied().zip(tree).collect();
+        for (n, a) in &current {
+            self.trees.entry(*n).or_insert_with(|| a.clone());
+        }
         for level in levels.iter().skip(1) {
             let next: Vec<(Node, Option<Answer>)> = level
                 .par_iter()
@@ -173,18 +179,16 @@ impl<'a> Replay<'a> {
         }
     }
 
-    /// The optimal sweep's tree analyses (each from its parent's, see
-    /// [`super::analyse_sweep`]) of `nodes` and of every node on their chains, the chains
-    /// in parallel. `full` keeps its certificate samples (the others are compacted).
+    /// The optimal sweep's tree analyses (each of the node's tree value, from its
+    /// parent's analysis, see [`super::analyse_sweep`]) of `nodes` and of every node on
+    /// their chains, the chains in parallel, compacted.
     pub fn tree_analyses(
         &mut self,
         nodes: &[Node],
-        full: Option<Node>,
         opts: &OptimumOptions,
     ) -> HashMap<Node, Option<Analysis>> {
         let (order, parents) = self.forest(nodes);
-        self.prepare(&order);
-        let answers: Vec<Option<Answer>> = order.iter().map(|&c| self.answer(c)).collect();
+        let answers: Vec<Option<Answer>> = order.iter().map(|&c| self.tree_value(c)).collect();
         let (lattice, arm) = (self.lattice, *self.ctx.arm);
         let tree = over_tree(
             &parents,
@@ -195,16 +199,20 @@ impl<'a> Replay<'a> {
                     target: lattice.target(order[k]),
                 };
                 let pa = parent.and_then(Option::as_ref);
-                let a = analyse_node(&arm, &e, answer, pa, opts).ok()?;
-                Some(if full == Some(order[k]) {
-                    a
-                } else {
-                    a.compact()
-                })
+                Some(analyse_node(&arm, &e, answer, pa, opts).ok()?.compact())
             },
             &|| {},
         );
         order.into_iter().zip(tree).collect()
+    }
+
+    /// A node's tree value: its answer solved from its parent's, before the repair.
+    pub fn tree_value(&mut self, n: Node) -> Option<Answer> {
+        if !self.trees.contains_key(&n) {
+            self.finals.remove(&n);
+            self.prepare(&[n]);
+        }
+        self.trees.get(&n).cloned().flatten()
     }
 
     /// The sweep's final answer at a node.
