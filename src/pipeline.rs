@@ -574,6 +574,20 @@ impl Problem {
             .classify(target, sweep::ON_TOL)
             .ok_or(ProblemError::Unclassified { target })?;
         let node = lattice.node_at(target);
+        if optimal {
+            // The answer's window and the tree analyses it needs, in one pass.
+            let (base, mut wanted) = match node {
+                Some(n) => (Some(n), lattice.neighbours(n).collect::<Vec<_>>()),
+                None => (replay.anchor(target, region), lattice.cell(target)),
+            };
+            let parent = match node {
+                Some(n) => replay.parent(n),
+                None => base,
+            };
+            wanted.extend(parent);
+            let oopts = self.optimum_options();
+            replay.prepare_with(&Vec::from_iter(base), Some((&wanted, &oopts)));
+        }
         let answer = match node {
             Some(n) => replay
                 .answer(n)

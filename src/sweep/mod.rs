@@ -180,6 +180,129 @@ pub(crate) fn over_tree<R: Send + Sync>(
         .collect()
 }
 
+/// [`over_tree`] with more work on the same forest, each part as soon as what it needs
+/// is done: `g(k, f's value at k, g's value at k's parent)` on the `marked` nodes (a set
+/// closed under parents), and `all(f's values)` once every `f` is done. A chain of `g`
+/// thus runs while `f` goes on elsewhere, and `all` while the last `g`s run.
+pub(crate) fn over_tree_then<A, B, C>(
+    parents: &[Option<usize>],
+    marked: &[bool],
+    f: impl Fn(usize, Option<&A>) -> A + Sync,
+    g: impl Fn(usize, &A, Option<&B>) -> B + Sync,
+    all: impl FnOnce(&[&A]) -> C + Send,
+) -> (Vec<A>, Vec<Option<B>>, C)
+where
+    A: Send + Sync,
+    B: Send + Sync,
+    C: Send + Sync,
+{
+    use std::sync::Mutex;
+    use std::sync::atomic::{AtomicU8, AtomicUsize, Ordering};
+    let n = parents.len();
+    let mut children: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for (k, p) in parents.iter().enumerate() {
+        if let Some(p) = p {
+            children[*p].push(k);
+        }
+    }
+    let a: Vec<OnceLock<A>> = (0..n).map(|_| OnceLock::new()).collect();
+    let b: Vec<OnceLock<B>> = (0..n).map(|_| OnceLock::new()).collect();
+    // What a marked node's `g` still waits for: its own `f`, and its parent's `g`.
+    let pending: Vec<AtomicU8> = (0..n)
+        .map(|k| AtomicU8::new(1 + u8::from(parents[k].is_some_and(|p| marked[p]))))
+        .collect();
+    let f_done = AtomicUsize::new(0);
+    let all = Mutex::new(Some(all));
+    let c: OnceLock<C> = OnceLock::new();
+    let run_all = || {
+        let all = all.lock().expect("not poisoned").take().expect("run once");
+        let values: Vec<&A> = a.iter().map(|v| v.get().expect("every f done")).collect();
+        let _ = c.set(all(&values));
+    };
+    struct Job<'a, A, B, F, G, R> {
+        parents: &'a [Option<usize>],
+        children: &'a [Vec<usize>],
+        marked: &'a [bool],
+        a: &'a [OnceLock<A>],
+        b: &'a [OnceLock<B>],
+        pending: &'a [AtomicU8],
+        f_done: &'a AtomicUsize,
+        f: &'a F,
+        g: &'a G,
+        run_all: &'a R,
+    }
+    impl<'a, A, B, F, G, R> Job<'a, A, B, F, G, R>
+    where
+        A: Send + Sync,
+        B: Send + Sync,
+        F: Fn(usize, Option<&A>) -> A + Sync,
+        G: Fn(usize, &A, Option<&B>) -> B + Sync,
+        R: Fn() + Sync,
+    {
+        fn run_f<'s>(&'s self, scope: &rayon::Scope<'s>, k: usize)
+        where
+            'a: 's,
+        {
+            let parent = self.parents[k].map(|p| self.a[p].get().expect("parent done"));
+            let _ = self.a[k].set((self.f)(k, parent));
+            for &c in &self.children[k] {
+                scope.spawn(move |s| self.run_f(s, c));
+            }
+            if self.f_done.fetch_add(1, Ordering::AcqRel) + 1 == self.a.len() {
+                scope.spawn(move |_| (self.run_all)());
+            }
+            self.ready(scope, k);
+        }
+        fn ready<'s>(&'s self, scope: &rayon::Scope<'s>, k: usize)
+        where
+            'a: 's,
+        {
+            if self.marked[k] && self.pending[k].fetch_sub(1, Ordering::AcqRel) == 1 {
+                scope.spawn(move |s| self.run_g(s, k));
+            }
+        }
+        fn run_g<'s>(&'s self, scope: &rayon::Scope<'s>, k: usize)
+        where
+            'a: 's,
+        {
+            let own = self.a[k].get().expect("f done");
+            let parent = self.parents[k].map(|p| self.b[p].get().expect("parent's g done"));
+            let _ = self.b[k].set((self.g)(k, own, parent));
+            for &c in &self.children[k] {
+                self.ready(scope, c);
+            }
+        }
+    }
+    let job = Job {
+        parents,
+        children: &children,
+        marked,
+        a: &a,
+        b: &b,
+        pending: &pending,
+        f_done: &f_done,
+        f: &f,
+        g: &g,
+        run_all: &run_all,
+    };
+    rayon::scope(|s| {
+        if n == 0 {
+            run_all();
+        }
+        for k in (0..n).filter(|&k| parents[k].is_none()) {
+            let job = &job;
+            s.spawn(move |s| job.run_f(s, k));
+        }
+    });
+    let c = c.into_inner().expect("run once every f is done");
+    let a = a
+        .into_iter()
+        .map(|r| r.into_inner().expect("every node is reached from a root"))
+        .collect();
+    let b = b.into_iter().map(OnceLock::into_inner).collect();
+    (a, b, c)
+}
+
 /// Lateral repair passes after the tree (see [`strategy::repaired`]).
 pub const REPAIR_PASSES: usize = 3;
 
@@ -392,5 +515,61 @@ impl Sweep {
         }
         s.short.sort_by(f64::total_cmp);
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Depth-sum values computed in order, for checking the schedules.
+    fn sequential(parents: &[Option<usize>], marked: &[bool]) -> (Vec<u64>, Vec<Option<u64>>) {
+        let n = parents.len();
+        let (mut a, mut b) = (vec![0u64; n], vec![None; n]);
+        // Parents come first in index order in these forests.
+        for k in 0..n {
+            a[k] = (k as u64).wrapping_add(parents[k].map_or(0, |p| a[p].wrapping_mul(2)));
+            if marked[k] {
+                b[k] = Some(
+                    a[k].wrapping_mul(3)
+                        .wrapping_add(parents[k].map_or(1, |p| b[p].expect("closed"))),
+                );
+            }
+        }
+        (a, b)
+    }
+
+    #[test]
+    fn both_computations_over_a_forest_give_the_sequential_values() {
+        let mut x: u64 = 12345;
+        let mut next = |m: usize| {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (x >> 33) as usize % m
+        };
+        for n in [1, 2, 7, 40, 300] {
+            let parents: Vec<Option<usize>> = (0..n)
+                .map(|k| (k > 0 && next(5) > 0).then(|| next(k)))
+                .collect();
+            // Marked: closed under parents (a node is marked only with its parent).
+            let mut marked = vec![false; n];
+            for k in 0..n {
+                marked[k] = next(3) > 0 && parents[k].is_none_or(|p| marked[p]);
+            }
+            let (a, b, total) = over_tree_then(
+                &parents,
+                &marked,
+                |k, p: Option<&u64>| (k as u64).wrapping_add(p.map_or(0, |v| v.wrapping_mul(2))),
+                |_, own: &u64, p: Option<&u64>| {
+                    own.wrapping_mul(3).wrapping_add(p.copied().unwrap_or(1))
+                },
+                |all: &[&u64]| all.iter().fold(0u64, |s, v| s.wrapping_add(**v)),
+            );
+            let (sa, sb) = sequential(&parents, &marked);
+            assert_eq!(a, sa, "n = {n}");
+            assert_eq!(b, sb, "n = {n}");
+            assert_eq!(total, sa.iter().fold(0u64, |s, v| s.wrapping_add(*v)));
+        }
     }
 }

@@ -11,7 +11,7 @@ use std::collections::{BTreeSet, HashMap};
 use rayon::prelude::*;
 
 use super::{
-    Lattice, Node, REPAIR_PASSES, analysable, analyse_node, over_tree, repair_at, solve_forest,
+    Lattice, Node, REPAIR_PASSES, analysable, analyse_node, over_tree, over_tree_then, repair_at,
 };
 use crate::model::Endpoints;
 use crate::modes::Region;
@@ -30,6 +30,7 @@ pub struct Replay<'a> {
     regions: HashMap<Node, Option<Region>>,
     finals: HashMap<Node, Option<Answer>>,
     trees: HashMap<Node, Option<Answer>>,
+    analyses: HashMap<Node, Option<Analysis>>,
 }
 
 impl<'a> Replay<'a> {
@@ -52,6 +53,7 @@ impl<'a> Replay<'a> {
             regions: HashMap::new(),
             finals: HashMap::new(),
             trees: HashMap::new(),
+            analyses: HashMap::new(),
         }
     }
 
@@ -121,6 +123,14 @@ impl<'a> Replay<'a> {
 
     /// Computes the final answers of `nodes` (and everything they depend on).
     pub fn prepare(&mut self, nodes: &[Node]) {
+        self.prepare_with(nodes, None);
+    }
+
+    /// [`Self::prepare`], and with `analyse = (wanted, opts)` the tree analyses of the
+    /// nodes of `wanted`'s chains among those it solves (see [`Self::tree_analyses`]),
+    /// each as soon as its tree value and its parent's analysis are done: the chain of
+    /// analyses runs while the other chains are solved.
+    pub fn prepare_with(&mut self, nodes: &[Node], analyse: Option<(&[Node], &OptimumOptions)>) {
         let todo: Vec<Node> = nodes
             .iter()
             .copied()
@@ -151,30 +161,55 @@ impl<'a> Replay<'a> {
         // The chains of the level-0 nodes.
         let seeds: Vec<Node> = levels[0].iter().copied().collect();
         let (order, parents) = self.forest(&seeds);
+        // The analysed nodes: `wanted`'s chains (closed under parents).
+        let marked: Vec<bool> = match analyse {
+            Some((wanted, _)) => {
+                let chains: BTreeSet<Node> = self.forest(wanted).0.into_iter().collect();
+                order.iter().map(|c| chains.contains(c)).collect()
+            }
+            None => vec![false; order.len()],
+        };
         let regions: Vec<Option<Region>> = order.iter().map(|&c| self.region(c)).collect();
-        let (lattice, ctx) = (self.lattice, &self.ctx);
+        let (lattice, ctx, arm) = (self.lattice, &self.ctx, *self.ctx.arm);
         let targets: Vec<[f64; 2]> = order.iter().map(|&c| lattice.target(c)).collect();
-        let tree = solve_forest(ctx, &targets, &regions, &parents, &|| {});
-        let mut current: HashMap<Node, Option<Answer>> = order.iter().copied().zip(tree).collect();
-        for (n, a) in &current {
-            self.trees.entry(*n).or_insert_with(|| a.clone());
-        }
-        for level in levels.iter().skip(1) {
-            let next: Vec<(Node, Option<Answer>)> = level
-                .par_iter()
-                .map(|&n| {
-                    let own = current.get(&n).cloned().flatten();
-                    let a = own.map(|own| {
-                        repair_at(ctx, &lattice, n, &own, |c| current.get(&c)?.as_ref())
-                            .unwrap_or(own)
+        let (tree, analysed, finals) = over_tree_then(
+            &parents,
+            &marked,
+            |k, parent: Option<&Option<Answer>>| {
+                let region = regions[k]?;
+                let parent = parents[k]
+                    .zip(parent.and_then(Option::as_ref))
+                    .map(|(p, a)| Parent {
+                        target: targets[p],
+                        answer: a,
                     });
-                    (n, a)
-                })
-                .collect();
-            current = next.into_iter().collect();
+                Some(strategy::solve_target(ctx, targets[k], region, parent))
+            },
+            |k, own: &Option<Answer>, parent: Option<&Option<Analysis>>| {
+                let opts = analyse.expect("marked nodes only with `analyse`").1;
+                let answer = own.as_ref().filter(|a| analysable(a))?;
+                let e = Endpoints {
+                    start: lattice.start,
+                    target: targets[k],
+                };
+                let pa = parent.and_then(Option::as_ref);
+                Some(analyse_node(&arm, &e, answer, pa, opts).ok()?.compact())
+            },
+            |tree: &[&Option<Answer>]| {
+                let tree = order.iter().copied().zip(tree.iter().map(|a| (*a).clone()));
+                repair_levels(ctx, &lattice, &levels, tree.collect())
+            },
+        );
+        for (n, a) in order.iter().zip(analysed) {
+            if let Some(a) = a {
+                self.analyses.entry(*n).or_insert(a);
+            }
+        }
+        for (n, a) in order.iter().zip(tree) {
+            self.trees.entry(*n).or_insert(a);
         }
         for n in todo {
-            let a = current.get(&n).cloned().flatten();
+            let a = finals.get(&n).cloned().flatten();
             self.finals.insert(n, a);
         }
     }
@@ -188,6 +223,12 @@ impl<'a> Replay<'a> {
         opts: &OptimumOptions,
     ) -> HashMap<Node, Option<Analysis>> {
         let (order, parents) = self.forest(nodes);
+        if order.iter().all(|c| self.analyses.contains_key(c)) {
+            return order
+                .into_iter()
+                .map(|c| (c, self.analyses[&c].clone()))
+                .collect();
+        }
         let answers: Vec<Option<Answer>> = order.iter().map(|&c| self.tree_value(c)).collect();
         let (lattice, arm) = (self.lattice, *self.ctx.arm);
         let tree = over_tree(
@@ -231,4 +272,30 @@ impl<'a> Replay<'a> {
         });
         strategy::solve_target(&self.ctx, target, region, parent)
     }
+}
+
+/// The repair passes of the sweep over the shrinking windows `levels` (`levels[i]`: the
+/// nodes whose answer after `i` passes is needed), from the tree values `tree`; the
+/// answers after the last pass.
+fn repair_levels(
+    ctx: &Context,
+    lattice: &Lattice,
+    levels: &[BTreeSet<Node>],
+    tree: HashMap<Node, Option<Answer>>,
+) -> HashMap<Node, Option<Answer>> {
+    let mut current = tree;
+    for level in levels.iter().skip(1) {
+        let next: Vec<(Node, Option<Answer>)> = level
+            .par_iter()
+            .map(|&n| {
+                let own = current.get(&n).cloned().flatten();
+                let a = own.map(|own| {
+                    repair_at(ctx, lattice, n, &own, |c| current.get(&c)?.as_ref()).unwrap_or(own)
+                });
+                (n, a)
+            })
+            .collect();
+        current = next.into_iter().collect();
+    }
+    current
 }
