@@ -648,9 +648,13 @@ impl Problem {
             target,
         };
         let answer = Some(answer).filter(|a| sweep::analysable(a))?;
-        let pa = parent.as_ref().and_then(get);
+        let pa = parent.as_ref().and_then(get).map(sweep::Search::link);
         let own = sweep::analyse_node(&self.arm, &e, answer, pa, &oopts).ok()?;
-        let nbs: Vec<&Analysis> = neighbours.iter().filter_map(get).collect();
+        let nbs: Vec<sweep::Link> = neighbours
+            .iter()
+            .filter_map(get)
+            .map(sweep::Search::link)
+            .collect();
         Some(sweep::repair_optimum(&self.arm, &e, &own, &nbs, &oopts).unwrap_or(own))
     }
 

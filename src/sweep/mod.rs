@@ -17,7 +17,10 @@ use std::sync::OnceLock;
 use rayon::prelude::*;
 
 pub use lattice::{Lattice, Node};
-pub use optimum::{REPAIR_MARGIN, analysable, analyse_node, analyse_sweep, repair_optimum};
+pub use optimum::{
+    Link, REPAIR_MARGIN, Search, analysable, analyse_node, analyse_sweep, link, repair_optimum,
+    search_node,
+};
 pub use replay::Replay;
 
 use crate::modes::Region;

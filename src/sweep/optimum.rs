@@ -38,17 +38,91 @@ fn same_optimum(a: &Optimum, b: &Optimum) -> bool {
     a.structure() == b.structure() && (a.t_final - b.t_final).abs() <= 1e-9 * a.t_final.max(1.0)
 }
 
+/// What a node's search hands on to its children and neighbours: its optimum (or why
+/// there is none) and its other certified optima; a view of an [`Analysis`] or a [`Search`].
+#[derive(Debug, Clone, Copy)]
+pub struct Link<'a> {
+    /// The optimum found, or why there is none.
+    pub optimum: &'a Result<Optimum, OptimumFailure>,
+    /// The other distinct optima (fastest first).
+    pub others: &'a [Relay],
+}
+
+/// The global search of one target without the certificate of its three-switch control:
+/// what the nodes along a chain need (their certificates are never reported).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Search {
+    /// The time-optimal control found, or why there is none.
+    pub optimum: Result<Optimum, OptimumFailure>,
+    /// Distinct certified extremals the search found.
+    pub extremals_found: usize,
+    /// The other distinct optima found (see [`Analysis::others`]).
+    pub others: Vec<Relay>,
+}
+
+impl Search {
+    /// What it hands on.
+    pub fn link(&self) -> Link<'_> {
+        Link {
+            optimum: &self.optimum,
+            others: &self.others,
+        }
+    }
+
+    /// The same search without the dense costate samples.
+    pub fn compact(mut self) -> Self {
+        if let Ok(o) = &mut self.optimum {
+            o.compact();
+        }
+        self
+    }
+}
+
+/// What an analysis hands on.
+pub fn link(a: &Analysis) -> Link<'_> {
+    Link {
+        optimum: &a.optimum,
+        others: &a.others,
+    }
+}
+
 /// The analysis of one target: the certificate of its best three-switch control, and the
-/// global search of the module docs (`parent`: the parent's analysis, if any).
+/// global search of the module docs (`parent`: what the parent's analysis hands on).
 pub fn analyse_node(
     arm: &Arm,
     e: &Endpoints,
     answer: &Answer,
-    parent: Option<&Analysis>,
+    parent: Option<Link>,
     opts: &OptimumOptions,
 ) -> Result<Analysis, IntegrationError> {
     crate::integrate::with_budget(OPTIMUM_BUDGET, || {
-        analyse_within(arm, e, answer, parent, opts)
+        let best = answer.best().expect("a solved target");
+        let u = best
+            .mode
+            .relay(arm, best.times)
+            .expect("a solution's times are feasible");
+        let pmp = optimal::certify(arm, e, &u, &opts.certify)?;
+        let s = search_within(arm, e, answer, parent, opts)?;
+        Ok(Analysis {
+            pmp,
+            optimum: s.optimum,
+            extremals_found: s.extremals_found,
+            others: s.others,
+        })
+    })
+}
+
+/// [`analyse_node`] without the certificate of the three-switch control, on the same
+/// budget.
+pub fn search_node(
+    arm: &Arm,
+    e: &Endpoints,
+    answer: &Answer,
+    parent: Option<Link>,
+    opts: &OptimumOptions,
+) -> Result<Search, IntegrationError> {
+    crate::integrate::with_budget(OPTIMUM_BUDGET, || {
+        search_within(arm, e, answer, parent, opts)
     })
 }
 
@@ -94,19 +168,18 @@ fn keep(found: &mut Vec<Optimum>, o: Optimum, opts: &OptimumOptions) {
     }
 }
 
-fn analyse_within(
+fn search_within(
     arm: &Arm,
     e: &Endpoints,
     answer: &Answer,
-    parent: Option<&Analysis>,
+    parent: Option<Link>,
     opts: &OptimumOptions,
-) -> Result<Analysis, IntegrationError> {
+) -> Result<Search, IntegrationError> {
     let best = answer.best().expect("a solved target");
     let u = best
         .mode
         .relay(arm, best.times)
         .expect("a solution's times are feasible");
-    let pmp = optimal::certify(arm, e, &u, &opts.certify)?;
     let mut found = parent.map_or_else(Vec::new, |p| from_parent(arm, e, p, opts));
     let margin = match opts.starts {
         optimal::Starts::Faster => PROMISING,
@@ -148,8 +221,7 @@ fn analyse_within(
         (None, Some(r)) => unusable(r),
         (None, None) => unusable(optimal::optimize(arm, e, &u, opts)),
     };
-    Ok(Analysis {
-        pmp,
+    Ok(Search {
         optimum,
         extremals_found,
         others,
@@ -159,15 +231,15 @@ fn analyse_within(
 /// The parent's optima continued to `e`: its best by [`optimal::continue_optimum`], the
 /// others in their own structure (no needles), kept where they stay certified and no
 /// optimum of their structure is certified here already.
-fn from_parent(arm: &Arm, e: &Endpoints, p: &Analysis, opts: &OptimumOptions) -> Vec<Optimum> {
+fn from_parent(arm: &Arm, e: &Endpoints, p: Link, opts: &OptimumOptions) -> Vec<Optimum> {
     let mut found = Vec::new();
-    if let Ok(po) = &p.optimum
+    if let Ok(po) = p.optimum
         && let Ok(o) = optimal::continue_optimum(arm, e, po, opts)
     {
         keep(&mut found, o, opts);
     }
     let in_structure = opts.without_needles();
-    for c in &p.others {
+    for c in p.others {
         if has_structure(&found, c) {
             continue;
         }
@@ -205,7 +277,7 @@ pub fn repair_optimum(
     arm: &Arm,
     e: &Endpoints,
     own: &Analysis,
-    neighbours: &[&Analysis],
+    neighbours: &[Link],
     opts: &OptimumOptions,
 ) -> Option<Analysis> {
     crate::integrate::with_budget(OPTIMUM_BUDGET, || {
@@ -217,7 +289,7 @@ fn repair_within(
     arm: &Arm,
     e: &Endpoints,
     own: &Analysis,
-    neighbours: &[&Analysis],
+    neighbours: &[Link],
     opts: &OptimumOptions,
 ) -> Option<Analysis> {
     let certified = |o: &Optimum| o.settled(opts);
@@ -235,7 +307,7 @@ fn repair_within(
     let bound = (1.0 + REPAIR_MARGIN) * t_own;
     let mut found: Vec<Optimum> = Vec::new();
     for nb in neighbours {
-        let Ok(no) = &nb.optimum else { continue };
+        let Ok(no) = nb.optimum else { continue };
         let s = no.structure();
         if !certified(no) || known.contains(&s) {
             continue;
@@ -340,7 +412,7 @@ pub fn analyse_sweep(
     };
     let analysed = |answer: Option<&Answer>, parent: Option<&Analysis>, k: usize| {
         let answer = answer.filter(|a| analysable(a))?;
-        analyse_node(&arm, &endpoints(k), answer, parent, opts)
+        analyse_node(&arm, &endpoints(k), answer, parent.map(link), opts)
             .ok()
             .map(|a| Box::new(a.compact()))
     };
@@ -383,9 +455,9 @@ fn repair_sweep<'a>(
         .into_par_iter()
         .map(|k| {
             let own = own(k)?;
-            let nbs: Vec<&Analysis> = lattice
+            let nbs: Vec<Link> = lattice
                 .neighbours(lattice.node(k))
-                .filter_map(|c| analyses[lattice.index(c)?].as_deref())
+                .filter_map(|c| analyses[lattice.index(c)?].as_deref().map(link))
                 .collect();
             let e = Endpoints {
                 start: lattice.start,

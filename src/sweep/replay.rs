@@ -11,11 +11,12 @@ use std::collections::{BTreeSet, HashMap};
 use rayon::prelude::*;
 
 use super::{
-    Lattice, Node, REPAIR_PASSES, analysable, analyse_node, over_tree, over_tree_then, repair_at,
+    Lattice, Node, REPAIR_PASSES, Search, analysable, over_tree, over_tree_then, repair_at,
+    search_node,
 };
 use crate::model::Endpoints;
 use crate::modes::Region;
-use crate::optimal::{Analysis, OptimumOptions};
+use crate::optimal::OptimumOptions;
 use crate::region::RegionMap;
 use crate::three_switch::Answer;
 use crate::three_switch::strategy::{self, Context, Parent};
@@ -30,7 +31,7 @@ pub struct Replay<'a> {
     regions: HashMap<Node, Option<Region>>,
     finals: HashMap<Node, Option<Answer>>,
     trees: HashMap<Node, Option<Answer>>,
-    analyses: HashMap<Node, Option<Analysis>>,
+    analyses: HashMap<Node, Option<Search>>,
 }
 
 impl<'a> Replay<'a> {
@@ -185,15 +186,15 @@ impl<'a> Replay<'a> {
                     });
                 Some(strategy::solve_target(ctx, targets[k], region, parent))
             },
-            |k, own: &Option<Answer>, parent: Option<&Option<Analysis>>| {
+            |k, own: &Option<Answer>, parent: Option<&Option<Search>>| {
                 let opts = analyse.expect("marked nodes only with `analyse`").1;
                 let answer = own.as_ref().filter(|a| analysable(a))?;
                 let e = Endpoints {
                     start: lattice.start,
                     target: targets[k],
                 };
-                let pa = parent.and_then(Option::as_ref);
-                Some(analyse_node(&arm, &e, answer, pa, opts).ok()?.compact())
+                let pa = parent.and_then(Option::as_ref).map(Search::link);
+                Some(search_node(&arm, &e, answer, pa, opts).ok()?.compact())
             },
             |tree: &[&Option<Answer>]| {
                 let tree = order.iter().copied().zip(tree.iter().map(|a| (*a).clone()));
@@ -221,7 +222,7 @@ impl<'a> Replay<'a> {
         &mut self,
         nodes: &[Node],
         opts: &OptimumOptions,
-    ) -> HashMap<Node, Option<Analysis>> {
+    ) -> HashMap<Node, Option<Search>> {
         let (order, parents) = self.forest(nodes);
         if order.iter().all(|c| self.analyses.contains_key(c)) {
             return order
@@ -233,14 +234,14 @@ impl<'a> Replay<'a> {
         let (lattice, arm) = (self.lattice, *self.ctx.arm);
         let tree = over_tree(
             &parents,
-            |k, parent: Option<&Option<Analysis>>| {
+            |k, parent: Option<&Option<Search>>| {
                 let answer = answers[k].as_ref().filter(|a| analysable(a))?;
                 let e = Endpoints {
                     start: lattice.start,
                     target: lattice.target(order[k]),
                 };
-                let pa = parent.and_then(Option::as_ref);
-                Some(analyse_node(&arm, &e, answer, pa, opts).ok()?.compact())
+                let pa = parent.and_then(Option::as_ref).map(Search::link);
+                Some(search_node(&arm, &e, answer, pa, opts).ok()?.compact())
             },
             &|| {},
         );
