@@ -122,6 +122,28 @@ impl<'a> Replay<'a> {
             .anchor(target, region, |c| known.get(&c).copied().flatten())
     }
 
+    /// The repair windows of `todo`: `levels[i]`, the classified nodes whose answer after
+    /// `i` repair passes is needed (within `REPAIR_PASSES − i` steps of one of `todo`).
+    fn levels(&mut self, todo: &[Node]) -> Vec<BTreeSet<Node>> {
+        let r = REPAIR_PASSES as i64;
+        let window = |n: Node, radius: i64| {
+            (-radius..=radius).flat_map(move |i| {
+                (-radius..=radius).map(move |j| Node {
+                    a: n.a + 2 * i,
+                    b: n.b + 2 * j,
+                })
+            })
+        };
+        (0..=r)
+            .map(|i| {
+                todo.iter()
+                    .flat_map(|&n| window(n, r - i))
+                    .filter(|&c| self.region(c).is_some())
+                    .collect()
+            })
+            .collect()
+    }
+
     /// Computes the final answers of `nodes` (and everything they depend on).
     pub fn prepare(&mut self, nodes: &[Node]) {
         self.prepare_with(nodes, None);
@@ -140,25 +162,7 @@ impl<'a> Replay<'a> {
         if todo.is_empty() {
             return;
         }
-        let r = REPAIR_PASSES as i64;
-        // levels[i]: the nodes whose answer after i passes is needed.
-        let window = |n: Node, radius: i64| {
-            (-radius..=radius).flat_map(move |i| {
-                (-radius..=radius).map(move |j| Node {
-                    a: n.a + 2 * i,
-                    b: n.b + 2 * j,
-                })
-            })
-        };
-        let mut levels: Vec<BTreeSet<Node>> = Vec::with_capacity(REPAIR_PASSES + 1);
-        for i in 0..=r {
-            let set: BTreeSet<Node> = todo
-                .iter()
-                .flat_map(|&n| window(n, r - i))
-                .filter(|&c| self.region(c).is_some())
-                .collect();
-            levels.push(set);
-        }
+        let levels = self.levels(&todo);
         // The chains of the level-0 nodes.
         let seeds: Vec<Node> = levels[0].iter().copied().collect();
         let (order, parents) = self.forest(&seeds);
