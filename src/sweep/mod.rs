@@ -136,51 +136,13 @@ pub(crate) fn over_tree<R: Send + Sync>(
     f: impl Fn(usize, Option<&R>) -> R + Sync,
     tick: &(dyn Fn() + Sync),
 ) -> Vec<R> {
-    let n = parents.len();
-    let mut children: Vec<Vec<usize>> = vec![Vec::new(); n];
-    for (k, p) in parents.iter().enumerate() {
-        if let Some(p) = p {
-            children[*p].push(k);
-        }
-    }
-    let results: Vec<OnceLock<R>> = (0..n).map(|_| OnceLock::new()).collect();
-    struct Job<'a, R, F> {
-        parents: &'a [Option<usize>],
-        children: &'a [Vec<usize>],
-        results: &'a [OnceLock<R>],
-        f: &'a F,
-        tick: &'a (dyn Fn() + Sync),
-    }
-    impl<'a, R: Send + Sync, F: Fn(usize, Option<&R>) -> R + Sync> Job<'a, R, F> {
-        fn run<'s>(&'s self, scope: &rayon::Scope<'s>, k: usize)
-        where
-            'a: 's,
-        {
-            let parent = self.parents[k].map(|p| self.results[p].get().expect("parent done"));
-            let _ = self.results[k].set((self.f)(k, parent));
-            (self.tick)();
-            for &c in &self.children[k] {
-                scope.spawn(move |s| self.run(s, c));
-            }
-        }
-    }
-    let job = Job {
-        parents,
-        children: &children,
-        results: &results,
-        f: &f,
-        tick,
+    let marked = vec![false; parents.len()];
+    let counted = |k: usize, parent: Option<&R>| {
+        let r = f(k, parent);
+        tick();
+        r
     };
-    rayon::scope(|s| {
-        for k in (0..n).filter(|&k| parents[k].is_none()) {
-            let job = &job;
-            s.spawn(move |s| job.run(s, k));
-        }
-    });
-    results
-        .into_iter()
-        .map(|r| r.into_inner().expect("every node is reached from a root"))
-        .collect()
+    over_tree_then(parents, &marked, counted, |_, _, _: Option<&()>| (), |_| ()).0
 }
 
 /// [`over_tree`] with more work on the same forest, each part as soon as what it needs
@@ -320,18 +282,28 @@ pub(crate) fn solve_forest(
 ) -> Vec<Option<Answer>> {
     over_tree(
         parents,
-        |k, parent: Option<&Option<Answer>>| {
-            let region = regions[k]?;
-            let parent = parents[k]
-                .zip(parent.and_then(Option::as_ref))
-                .map(|(p, a)| Parent {
-                    target: targets[p],
-                    answer: a,
-                });
-            Some(strategy::solve_target(ctx, targets[k], region, parent))
-        },
+        |k, parent: Option<&Option<Answer>>| tree_value(ctx, targets, regions, parents, k, parent),
         tick,
     )
+}
+
+/// The tree value of node `k` of a forest: solved from its parent's (`parent`).
+pub(crate) fn tree_value(
+    ctx: &Context,
+    targets: &[[f64; 2]],
+    regions: &[Option<Region>],
+    parents: &[Option<usize>],
+    k: usize,
+    parent: Option<&Option<Answer>>,
+) -> Option<Answer> {
+    let region = regions[k]?;
+    let parent = parents[k]
+        .zip(parent.and_then(Option::as_ref))
+        .map(|(p, a)| Parent {
+            target: targets[p],
+            answer: a,
+        });
+    Some(strategy::solve_target(ctx, targets[k], region, parent))
 }
 
 /// The repair of `own` at `node` from its neighbours of every region (`answer_of` gives a

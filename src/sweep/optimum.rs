@@ -96,12 +96,7 @@ pub fn analyse_node(
     opts: &OptimumOptions,
 ) -> Result<Analysis, IntegrationError> {
     crate::integrate::with_budget(OPTIMUM_BUDGET, || {
-        let best = answer.best().expect("a solved target");
-        let u = best
-            .mode
-            .relay(arm, best.times)
-            .expect("a solution's times are feasible");
-        let pmp = optimal::certify(arm, e, &u, &opts.certify)?;
+        let pmp = optimal::certify(arm, e, &best_relay(arm, answer), &opts.certify)?;
         let s = search_within(arm, e, answer, parent, opts)?;
         Ok(Analysis {
             pmp,
@@ -168,6 +163,14 @@ fn keep(found: &mut Vec<Optimum>, o: Optimum, opts: &OptimumOptions) {
     }
 }
 
+/// The best three-switch solution of a solved `answer` as a relay control.
+fn best_relay(arm: &Arm, answer: &Answer) -> Relay {
+    let best = answer.best().expect("a solved target");
+    best.mode
+        .relay(arm, best.times)
+        .expect("a solution's times are feasible")
+}
+
 fn search_within(
     arm: &Arm,
     e: &Endpoints,
@@ -176,10 +179,7 @@ fn search_within(
     opts: &OptimumOptions,
 ) -> Result<Search, IntegrationError> {
     let best = answer.best().expect("a solved target");
-    let u = best
-        .mode
-        .relay(arm, best.times)
-        .expect("a solution's times are feasible");
+    let u = best_relay(arm, answer);
     let mut found = parent.map_or_else(Vec::new, |p| from_parent(arm, e, p, opts));
     let margin = match opts.starts {
         optimal::Starts::Faster => PROMISING,

@@ -12,7 +12,7 @@ use rayon::prelude::*;
 
 use super::{
     Lattice, Node, REPAIR_PASSES, Search, analysable, over_tree, over_tree_then, repair_at,
-    search_node,
+    search_node, tree_value,
 };
 use crate::model::Endpoints;
 use crate::modes::Region;
@@ -181,14 +181,7 @@ impl<'a> Replay<'a> {
             &parents,
             &marked,
             |k, parent: Option<&Option<Answer>>| {
-                let region = regions[k]?;
-                let parent = parents[k]
-                    .zip(parent.and_then(Option::as_ref))
-                    .map(|(p, a)| Parent {
-                        target: targets[p],
-                        answer: a,
-                    });
-                Some(strategy::solve_target(ctx, targets[k], region, parent))
+                tree_value(ctx, &targets, &regions, &parents, k, parent)
             },
             |k, own: &Option<Answer>, parent: Option<&Option<Search>>| {
                 let opts = analyse.expect("marked nodes only with `analyse`").1;
