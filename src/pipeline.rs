@@ -14,6 +14,8 @@
 //! around the start that holds the chain, which is a prefix of the map's own trace (the
 //! whole box is traced where a branch might re-enter it).
 
+use std::collections::HashMap;
+
 use thiserror::Error;
 
 use crate::boundary::{self, Boundary, TraceOptions};
@@ -574,19 +576,23 @@ impl Problem {
             .classify(target, sweep::ON_TOL)
             .ok_or(ProblemError::Unclassified { target })?;
         let node = lattice.node_at(target);
+        // The first of the chain of parents (the target's anchor for a target between
+        // nodes), and the nodes whose tree analyses repair the target's optimum (a grid
+        // target's eight neighbours, the corners of the cell around any other target).
+        let parent = match node {
+            Some(n) => replay.parent(n),
+            None => replay.anchor(target, region),
+        };
+        let neighbours: Vec<Node> = match node {
+            Some(n) => lattice.neighbours(n).collect(),
+            None => lattice.cell(target),
+        };
+        let wanted: Vec<Node> = neighbours.iter().copied().chain(parent).collect();
+        let oopts = self.optimum_options();
         if optimal {
             // The answer's window and the tree analyses it needs, in one pass.
-            let (base, mut wanted) = match node {
-                Some(n) => (Some(n), lattice.neighbours(n).collect::<Vec<_>>()),
-                None => (replay.anchor(target, region), lattice.cell(target)),
-            };
-            let parent = match node {
-                Some(n) => replay.parent(n),
-                None => base,
-            };
-            wanted.extend(parent);
-            let oopts = self.optimum_options();
-            replay.prepare_with(&Vec::from_iter(base), Some((&wanted, &oopts)));
+            let base = Vec::from_iter(node.or(parent));
+            replay.prepare_with(&base, Some((&wanted, &oopts)));
         }
         let answer = match node {
             Some(n) => replay
@@ -594,18 +600,13 @@ impl Problem {
                 .ok_or(ProblemError::Unclassified { target })?,
             None => replay.leaf(target, region),
         };
-        // The chain of parents (the target's anchor for a target between nodes).
-        let mut chain = Vec::new();
-        let mut next = match node {
-            Some(n) => replay.parent(n),
-            None => replay.anchor(target, region),
-        };
-        while let Some(c) = next {
+        let mut chain = Vec::from_iter(parent);
+        while let Some(c) = chain.last().and_then(|&c| replay.parent(c)) {
             chain.push(c);
-            next = replay.parent(c);
         }
         let analysis = if optimal {
-            self.analysis_of(&mut replay, target, node, &answer, chain.first().copied())
+            let tree = replay.tree_analyses(&wanted, &oopts);
+            self.analysis_of(&tree, target, &answer, &neighbours, parent)
         } else {
             None
         };
@@ -623,25 +624,17 @@ impl Problem {
     }
 
     /// The analysis of `target` as the optimal sweep makes it: of its answer, from its
-    /// parent's (or anchor's) tree analysis, then repaired from its neighbours' (a grid
-    /// target's eight, the corners of the cell around any other target).
+    /// parent's (or anchor's) tree analysis, then repaired from its neighbours' (`tree`:
+    /// the tree analyses of both).
     fn analysis_of(
         &self,
-        replay: &mut Replay,
+        tree: &HashMap<Node, Option<sweep::Search>>,
         target: [f64; 2],
-        node: Option<Node>,
         answer: &Answer,
+        neighbours: &[Node],
         parent: Option<Node>,
     ) -> Option<Analysis> {
-        let lattice = self.lattice();
         let oopts = self.optimum_options();
-        let neighbours: Vec<Node> = match node {
-            Some(n) => lattice.neighbours(n).collect(),
-            None => lattice.cell(target),
-        };
-        let mut wanted = neighbours.clone();
-        wanted.extend(parent);
-        let tree = replay.tree_analyses(&wanted, &oopts);
         let get = |c: &Node| tree.get(c).and_then(Option::as_ref);
         let e = Endpoints {
             start: self.start,

@@ -17,6 +17,7 @@ use std::sync::OnceLock;
 use rayon::prelude::*;
 
 pub use lattice::{Lattice, Node};
+use optimum::tree_search;
 pub use optimum::{
     Link, REPAIR_MARGIN, Search, analysable, analyse_node, analyse_sweep, link, repair_optimum,
     search_node,

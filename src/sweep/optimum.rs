@@ -163,6 +163,21 @@ fn keep(found: &mut Vec<Optimum>, o: Optimum, opts: &OptimumOptions) {
     }
 }
 
+/// A tree analysis along a chain: the search at `e` from the node's tree value `answer`
+/// and its parent's, compacted; `None` where there is no motion to analyse or the
+/// integration fails.
+pub(crate) fn tree_search(
+    arm: &Arm,
+    e: &Endpoints,
+    answer: Option<&Answer>,
+    parent: Option<&Search>,
+    opts: &OptimumOptions,
+) -> Option<Search> {
+    let answer = answer.filter(|a| analysable(a))?;
+    let parent = parent.map(Search::link);
+    Some(search_node(arm, e, answer, parent, opts).ok()?.compact())
+}
+
 /// The best three-switch solution of a solved `answer` as a relay control.
 fn best_relay(arm: &Arm, answer: &Answer) -> Relay {
     let best = answer.best().expect("a solved target");

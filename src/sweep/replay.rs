@@ -11,8 +11,8 @@ use std::collections::{BTreeSet, HashMap};
 use rayon::prelude::*;
 
 use super::{
-    Lattice, Node, REPAIR_PASSES, Search, analysable, over_tree, over_tree_then, repair_at,
-    search_node, tree_value,
+    Lattice, Node, REPAIR_PASSES, Search, over_tree, over_tree_then, repair_at, tree_search,
+    tree_value,
 };
 use crate::model::Endpoints;
 use crate::modes::Region;
@@ -185,13 +185,17 @@ impl<'a> Replay<'a> {
             },
             |k, own: &Option<Answer>, parent: Option<&Option<Search>>| {
                 let opts = analyse.expect("marked nodes only with `analyse`").1;
-                let answer = own.as_ref().filter(|a| analysable(a))?;
                 let e = Endpoints {
                     start: lattice.start,
                     target: targets[k],
                 };
-                let pa = parent.and_then(Option::as_ref).map(Search::link);
-                Some(search_node(&arm, &e, answer, pa, opts).ok()?.compact())
+                tree_search(
+                    &arm,
+                    &e,
+                    own.as_ref(),
+                    parent.and_then(Option::as_ref),
+                    opts,
+                )
             },
             |tree: &[&Option<Answer>]| {
                 let tree = order.iter().copied().zip(tree.iter().map(|a| (*a).clone()));
@@ -232,13 +236,12 @@ impl<'a> Replay<'a> {
         let tree = over_tree(
             &parents,
             |k, parent: Option<&Option<Search>>| {
-                let answer = answers[k].as_ref().filter(|a| analysable(a))?;
                 let e = Endpoints {
                     start: lattice.start,
                     target: lattice.target(order[k]),
                 };
-                let pa = parent.and_then(Option::as_ref).map(Search::link);
-                Some(search_node(&arm, &e, answer, pa, opts).ok()?.compact())
+                let parent = parent.and_then(Option::as_ref);
+                tree_search(&arm, &e, answers[k].as_ref(), parent, opts)
             },
             &|| {},
         );
