@@ -166,15 +166,7 @@ fn eval_g(
         .expect("0 ≤ t2 ≤ 2 t1 by construction");
     let s = integrate::sensitivity(arm, x0, &u, tol)?;
     let x = s.x_final;
-    let (sn, c) = (x[0] - x[2]).sin_cos();
-    let l = arm.l();
-    let a = arm.j1() + l * c;
-    let b = arm.i2() + l * c;
-    let norm = a.hypot(b);
-    let g = (b * x[1] - a * x[3]) / norm;
-    // ∂g/∂x (up to the derivative of the normalisation, which multiplies g).
-    let dd = -l * sn * (x[1] - x[3]) / norm;
-    let grad = [dd, b / norm, -dd, -a / norm];
+    let (g, grad) = g_at(arm, &x);
     let dot = |v: &State| (0..4).map(|i| grad[i] * v[i]).sum::<f64>();
     let dx1: State = std::array::from_fn(|i| s.d_switch[0][0][i] + 2.0 * s.d_final_time[i]);
     Ok(Eval {
@@ -184,14 +176,46 @@ fn eval_g(
     })
 }
 
-/// Solves `g = 0` on the line `(t1, t2) = q + σ n` of the `(t1, t2)` plane, keeping
-/// `0 ≤ t2 ≤ 2 t1`: safeguarded Newton in σ with a bracket once one is found.
+/// `g` at the end state `x`, and `∂g/∂x` (up to the derivative of the normalisation,
+/// which multiplies `g`).
+fn g_at(arm: &Arm, x: &State) -> (f64, State) {
+    let (sn, c) = (x[0] - x[2]).sin_cos();
+    let l = arm.l();
+    let a = arm.j1() + l * c;
+    let b = arm.i2() + l * c;
+    let norm = a.hypot(b);
+    let g = (b * x[1] - a * x[3]) / norm;
+    let dd = -l * sn * (x[1] - x[3]) / norm;
+    (g, [dd, b / norm, -dd, -a / norm])
+}
+
+/// `g` and the end state alone (no derivatives): the same states as [`eval_g`], whose
+/// steps the state alone controls.
+fn eval_g_state(
+    arm: &Arm,
+    x0: State,
+    mode: OneSwitchMode,
+    t1: f64,
+    t2: f64,
+    tol: Tolerance,
+) -> Result<(f64, State), IntegrationError> {
+    let u = mode
+        .relay(arm, t1, t2, 2.0 * t1)
+        .expect("0 ≤ t2 ≤ 2 t1 by construction");
+    let x = integrate::final_state(arm, x0, &u, tol)?;
+    Ok((g_at(arm, &x).0, x))
+}
+
+/// Solves `g = 0` on the line `(t1, t2) = q + σ n` of the `(t1, t2)` plane from
+/// `σ = sigma0`, keeping `0 ≤ t2 ≤ 2 t1`: safeguarded Newton in σ with a bracket once one
+/// is found.
 fn solve_on_line(
     arm: &Arm,
     start: [f64; 2],
     mode: OneSwitchMode,
     q: [f64; 2],
     n: [f64; 2],
+    sigma0: f64,
     opts: &TraceOptions,
 ) -> Result<BoundaryPoint, BoundaryFailure> {
     let x0 = [0.0, 0.0, start[1] - start[0], 0.0];
@@ -213,7 +237,7 @@ fn solve_on_line(
     let pad = 1e-9 * (q[0].abs() + q[1].abs()).max(1e-9);
     let (s_lo, s_hi) = (s_lo + pad, s_hi - pad);
     let at = |s: f64| [q[0] + s * n[0], q[1] + s * n[1]];
-    let mut sig = 0.0f64.clamp(s_lo, s_hi);
+    let mut sig = sigma0.clamp(s_lo, s_hi);
     let mut bracket: Option<(f64, f64, f64, f64)> = None;
     let mut prev: Option<(f64, f64)> = None;
     let mut last = f64::INFINITY;
@@ -221,13 +245,37 @@ fn solve_on_line(
     // Far from the root the integration runs at 1e-8 (never looser than asked); near it
     // at the solve tolerance, and once a Newton step from there lands at round-off
     // (|v| ≤ 1e-6 before it) the new point goes straight to the verifying re-simulation.
+    // The first evaluation at the solve tolerance after loose ones is of the state alone
+    // (the same states as with derivatives: the state alone steers the steps), its
+    // Newton step taken with the last loose slope.
     let loose_tol = Tolerance {
         rtol: opts.tol.rtol.max(1e-8),
         atol: opts.tol.atol.max(1e-8),
     };
     let mut loose = loose_tol != opts.tol;
+    // The slope of the last loose evaluation, for the first one at the solve tolerance.
+    let mut loose_slope: Option<f64> = None;
     for it in 0..60 {
         let [t1, t2] = at(sig);
+        if let Some(slope) = loose_slope.take() {
+            // That slope is off by the loose tolerance and the last loose step (|v| ≤
+            // 1e-4 before it); where its step does not verify, the full evaluation below.
+            let (g, x) = eval_g_state(arm, x0, mode, t1, t2, opts.tol)?;
+            let vmax = x[1].abs().max(x[3].abs());
+            if vmax <= 1e-2 * opts.residual_tol {
+                return finish(arm, x0, start, mode, t1, t2, opts);
+            }
+            let lim = 0.5 * scale;
+            let next = (sig - g / slope)
+                .clamp(sig - lim, sig + lim)
+                .clamp(s_lo, s_hi);
+            if vmax <= 1e-6 && next.is_finite() {
+                let [n1, n2] = at(next);
+                if let Ok(p) = finish(arm, x0, start, mode, n1, n2, opts) {
+                    return Ok(p);
+                }
+            }
+        }
         let tol = if loose { loose_tol } else { opts.tol };
         let ev = eval_g(arm, x0, mode, t1, t2, tol)?;
         last = ev.g.abs();
@@ -288,6 +336,7 @@ fn solve_on_line(
             loose = false;
             prev = None;
             bracket = None;
+            loose_slope = Some(slope).filter(|s| *s != 0.0 && s.is_finite());
         }
         sig = next;
     }
@@ -318,7 +367,7 @@ pub fn solve_point(
     guess_t1: f64,
     opts: &TraceOptions,
 ) -> Result<BoundaryPoint, BoundaryFailure> {
-    solve_on_line(arm, start, mode, [guess_t1, t2], [1.0, 0.0], opts)
+    solve_on_line(arm, start, mode, [guess_t1, t2], [1.0, 0.0], 0.0, opts)
 }
 
 fn finish(
@@ -354,7 +403,8 @@ pub fn outside(phi: [f64; 2], start: [f64; 2], e: f64) -> f64 {
 
 /// Traces one branch from the start to the edge of the box: the first point with `t2`
 /// fixed, then secant continuation in the `(t1, t2)` plane (predictor along the last
-/// chord, corrector perpendicular to it), which passes folds where `t2` turns back.
+/// chord, corrector perpendicular to it, started where the parabola through the last
+/// three points crosses it), which passes folds where `t2` turns back.
 pub fn trace_branch(
     arm: &Arm,
     start: [f64; 2],
@@ -528,7 +578,8 @@ pub fn extend(arm: &Arm, b: &Boundary, opts: &TraceOptions) -> Boundary {
 }
 
 /// Secant continuation in the `(t1, t2)` plane from the last two of `points`: predictor
-/// along the last chord with step `h`, corrector perpendicular to it; end points at most
+/// along the last chord with step `h`, corrector perpendicular to it (from the parabola
+/// through the last three points, see [`curved_offset`]); end points at most
 /// `spacing` apart. Points are appended until one satisfies `stop`, which is returned
 /// (not appended) with the step length reached; a point that cannot be solved ends it
 /// with the swept time there and the failure.
@@ -560,7 +611,13 @@ fn continue_branch(
         let len = chord[0].hypot(chord[1]);
         let tau = [chord[0] / len, chord[1] / len];
         let q = [p1.t_solved + h * tau[0], p1.t_fixed + h * tau[1]];
-        let p = match solve_on_line(arm, start, mode, q, [-tau[1], tau[0]], opts) {
+        let nrm = [-tau[1], tau[0]];
+        let sigma0 = if n >= 4 {
+            curved_offset(points[n - 3], p0, p1, q, nrm, h)
+        } else {
+            0.0
+        };
+        let p = match solve_on_line(arm, start, mode, q, nrm, sigma0, opts) {
             Ok(p) => p,
             Err(err) => {
                 h *= 0.5;
@@ -580,6 +637,41 @@ fn continue_branch(
         }
         points.push(p);
         h *= (aim / d.max(1e-300)).clamp(0.5, 2.0);
+    }
+}
+
+/// Where the parabola through three points of a branch (in the `(t1, t2)` plane, by
+/// chord length) meets the corrector line `q + σ nrm`, as `σ`: the corrector's start.
+/// 0 where the three points give no sensible curve.
+fn curved_offset(
+    a: BoundaryPoint,
+    b: BoundaryPoint,
+    c: BoundaryPoint,
+    q: [f64; 2],
+    nrm: [f64; 2],
+    h: f64,
+) -> f64 {
+    let pt = |p: BoundaryPoint| [p.t_solved, p.t_fixed];
+    let (a, b, c) = (pt(a), pt(b), pt(c));
+    let d1 = (b[0] - a[0]).hypot(b[1] - a[1]);
+    let d2 = (c[0] - b[0]).hypot(c[1] - b[1]);
+    if !(d1 > 0.0 && d2 > 0.0) {
+        return 0.0;
+    }
+    // Lagrange weights at s = d2 + h past c, nodes s_a = −d1, s_b = 0 (b), s_c = d2, shifted.
+    let (sa, sb, sc, s) = (-d1 - d2, -d2, 0.0, h);
+    let wa = (s - sb) * (s - sc) / ((sa - sb) * (sa - sc));
+    let wb = (s - sa) * (s - sc) / ((sb - sa) * (sb - sc));
+    let wc = (s - sa) * (s - sb) / ((sc - sa) * (sc - sb));
+    let p = [
+        wa * a[0] + wb * b[0] + wc * c[0],
+        wa * a[1] + wb * b[1] + wc * c[1],
+    ];
+    let sigma = (p[0] - q[0]) * nrm[0] + (p[1] - q[1]) * nrm[1];
+    if sigma.is_finite() && sigma.abs() <= 0.25 * h {
+        sigma
+    } else {
+        0.0
     }
 }
 
@@ -663,7 +755,7 @@ fn edge_point(
     illinois(
         |th| {
             let q = [a.t_solved + th * chord[0], a.t_fixed + th * chord[1]];
-            let p = solve_on_line(arm, start, mode, q, n, opts)?;
+            let p = solve_on_line(arm, start, mode, q, n, 0.0, opts)?;
             let h = outside(p.phi, start, e);
             if h <= 0.0 {
                 best = p;

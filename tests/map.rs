@@ -87,6 +87,93 @@ fn notes_boundary_point_at_l_0_2() {
     assert!(p.residual <= 1e-10);
 }
 
+/// The end state under `u` by the `differential-equations` crate's DOP853 (rtol = atol =
+/// 1e-13), arc by arc: an integrator independent of regionmap's.
+fn reference_end(arm: &Arm, u: &regionmap::control::Relay) -> [f64; 4] {
+    use differential_equations::prelude::*;
+    struct Arc1 {
+        arm: Arm,
+        m: [f64; 2],
+    }
+    impl ODE<f64, [f64; 4]> for Arc1 {
+        fn diff(&self, _t: f64, y: &[f64; 4], dydt: &mut [f64; 4]) {
+            *dydt = self.arm.rhs(y, self.m);
+        }
+    }
+    let mut x = [0.0; 4];
+    for a in u.arcs() {
+        let method = ExplicitRungeKutta::dop853().rtol(1e-13).atol(1e-13);
+        let sol = IVP::ode(&Arc1 { arm: *arm, m: a.m }, a.t0, a.t1, x)
+            .method(method)
+            .solve()
+            .expect("reference integration");
+        x = *sol.last().unwrap().1;
+    }
+    x
+}
+
+#[test]
+fn traced_points_are_roots_found_afresh_and_rest_to_rest_by_an_independent_integrator() {
+    // The continuation's predictor only chooses where the corrector starts: every point
+    // must be the root that a solve from a distant guess, at a 10× tighter tolerance,
+    // finds on the same t2 (where the branch crosses t2 = const transversally), and
+    // the DOP853 of another crate must bring the arm to rest there.
+    let arm = Arm::paper().with_l(0.5).unwrap();
+    let opts = TraceOptions::default();
+    let tight = TraceOptions {
+        tol: Tolerance::uniform(1e-13),
+        ..opts
+    };
+    let b = boundary::trace(&arm, [0.0, 0.0], &opts);
+    let mut resolved = 0;
+    for br in &b.branches {
+        let n = br.points.len();
+        for k in (2..n - 1).step_by(20) {
+            let (a, p, c) = (br.points[k - 1], br.points[k], br.points[k + 1]);
+            let u = br
+                .mode
+                .relay(&arm, p.t_solved, p.t_fixed, p.t_final)
+                .unwrap();
+            let x = reference_end(&arm, &u);
+            assert!(
+                x[1].abs() < 1e-9 && x[3].abs() < 1e-9,
+                "{:?} point {k}: velocities {:?}",
+                br.mode,
+                [x[1], x[3]]
+            );
+            assert!(
+                (x[0] - p.phi[0]).abs() < 1e-9 && (x[2] - p.phi[1]).abs() < 1e-9,
+                "{:?} point {k}: end {:?} vs {:?}",
+                br.mode,
+                [x[0], x[2]],
+                p.phi
+            );
+            let (d1, d2) = (c.t_solved - a.t_solved, c.t_fixed - a.t_fixed);
+            if d2.abs() < 0.5 * d1.hypot(d2) {
+                continue; // near a fold of t2: t2 = const is no transversal line
+            }
+            let q = boundary::solve_point(
+                &arm,
+                [0.0, 0.0],
+                br.mode,
+                p.t_fixed,
+                p.t_solved + 0.01,
+                &tight,
+            )
+            .unwrap();
+            assert!(
+                (q.t_solved - p.t_solved).abs() < 1e-9,
+                "{:?} point {k}: t1 {} afresh vs {} traced",
+                br.mode,
+                q.t_solved,
+                p.t_solved
+            );
+            resolved += 1;
+        }
+    }
+    assert!(resolved >= 60, "only {resolved} points re-solved");
+}
+
 #[test]
 fn traced_points_are_rest_to_rest_and_closely_spaced() {
     let arm = Arm::paper().with_l(0.5).unwrap();
