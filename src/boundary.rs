@@ -696,9 +696,24 @@ pub fn returns_into(
     outer: f64,
     opts: &TraceOptions,
 ) -> bool {
+    excursion(arm, start, branch, inner, outer, opts).is_some()
+}
+
+/// [`returns_into`], with how far the branch went: `None` where it does not come back,
+/// else the largest distance outside the inner box (max norm) of the continuation's points
+/// before it came back (infinite where the continuation failed or never left the outer
+/// box). A box larger by more than that (and the guard's spacing) may hold the whole loop.
+pub fn excursion(
+    arm: &Arm,
+    start: [f64; 2],
+    branch: &Branch,
+    inner: f64,
+    outer: f64,
+    opts: &TraceOptions,
+) -> Option<f64> {
     let n = branch.points.len();
     if branch.end != BranchEnd::Edge || n < 3 {
-        return false;
+        return None;
     }
     // From the last two interior points (the edge point is not on the continuation).
     let (p0, p1) = (branch.points[n - 3], branch.points[n - 2]);
@@ -710,6 +725,7 @@ pub fn returns_into(
     let h = chord * GUARD_SPACING / step * 0.75;
     let (mut back, mut left) = (false, false);
     let (mut was_out, mut gone) = (false, false);
+    let mut peak = 0.0f64;
     let r = continue_branch(
         arm,
         start,
@@ -725,13 +741,50 @@ pub fn returns_into(
             }
             // Back inside after having left, or near the box after having been well away.
             let o = outside(p.phi, start, inner);
+            peak = peak.max(o);
             was_out |= o > 0.0;
             gone |= o > 2.0 * GUARD_SPACING;
             back = (was_out && o <= 0.0) || (gone && o <= GUARD_SPACING);
             back
         },
     );
-    r.is_err() || back || !left
+    if r.is_err() || (!left && !back) {
+        Some(f64::INFINITY)
+    } else {
+        back.then_some(peak)
+    }
+}
+
+/// How much more than a returning branch's excursion [`close`] grows the box by (rad):
+/// the guard's points lie up to 0.4 apart, so the loop may reach a little beyond them.
+const GROWTH_MARGIN: f64 = 0.5;
+
+/// `b` (traced over a box inside the one of half-width `outer`), its branches continued
+/// to ever larger boxes until none may come back into the box before leaving the outer
+/// one ([`excursion`]; each box larger than the last by the largest excursion and
+/// [`GROWTH_MARGIN`]), at most to the outer box (`opts` but for the extent). Over the box
+/// it returns, the regions of every point inside `b`'s box (0.2 or more inside, see
+/// [`returns_into`]) are those of the trace over the outer box: what lies outside never
+/// comes back in.
+pub fn close(arm: &Arm, b: Boundary, outer: f64, opts: &TraceOptions) -> Boundary {
+    let with = |extent: f64| TraceOptions { extent, ..*opts };
+    let mut b = b;
+    loop {
+        let guard = with(b.extent);
+        let depth = b
+            .branches
+            .par_iter()
+            .filter_map(|br| excursion(arm, b.start, br, b.extent, outer, &guard))
+            .reduce_with(f64::max);
+        let Some(depth) = depth else {
+            return b;
+        };
+        let next = b.extent + depth + GROWTH_MARGIN;
+        if next.is_nan() || next >= outer - GROWTH_MARGIN {
+            return extend(arm, &b, &with(outer));
+        }
+        b = extend(arm, &b, &with(next));
+    }
 }
 
 /// The point of the branch on the box edge, between `a` (inside) and `b` (outside):

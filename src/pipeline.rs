@@ -498,9 +498,6 @@ impl Problem {
         Ok(ms)
     }
 
-    /// The region map over the smallest box around the start that holds everything the
-    /// target's chain looks at; the problem's own map where that box is not smaller, or
-    /// where a branch may come back into it.
     /// Φ0(l) over the smallest box around the start that holds every node the replay
     /// of `target` looks at: within `REPAIR_PASSES + 1` grid steps of the target (its
     /// anchor and the window of the repair passes), no farther from the start, each with
@@ -523,37 +520,26 @@ impl Problem {
         ))
     }
 
-    /// True when a branch of the local boundary `b` may come back into its box before it
-    /// leaves the problem's box of half-width `outer` (then only the whole map will do).
-    fn comes_back(&self, b: &Boundary, outer: f64) -> bool {
-        use rayon::prelude::*;
-        let opts = self.trace_options(b.extent);
-        b.branches
-            .par_iter()
-            .any(|br| boundary::returns_into(&self.arm, self.start, br, b.extent, outer, &opts))
-    }
-
     fn in_box(&self, target: [f64; 2]) -> bool {
         let (s, e) = (self.start, self.options.extent);
         (target[0] - s[0]).abs() <= e && (target[1] - s[1]).abs() <= e
     }
 
     /// The answer for `target` by replaying the sweep, and (with `optimal`) the analysis
-    /// along its chain of parents: on the local map, or on the problem's map where a branch
-    /// of the local one may come back into its box (at 31 of the 100 random comparison
-    /// targets at `l = 0.5`), checked first.
+    /// along its chain of parents: on the local map, grown where a branch of it may come
+    /// back into its box (at 31 of the 100 random comparison targets at `l = 0.5`) until
+    /// none does, or on the problem's map.
     fn replayed(&self, target: [f64; 2], optimal: bool) -> Result<TargetAnswer, ProblemError> {
         target_in_range(self.start, target)?;
         match self.local_boundary(target) {
             None => self.replay_on(&self.region_map()?, target, optimal),
-            // The detector before the replay: where a branch comes back, the replay on
-            // the local map would be thrown away; the local branches then go on to the
-            // problem's box (the boundary traced over it at once, not traced twice).
-            Some((b, Some(outer))) if self.comes_back(&b, outer) => {
-                let whole = boundary::extend(&self.arm, &b, &self.trace_options(outer));
-                self.replay_on(&RegionMap::new(whole)?, target, optimal)
+            // The detector before the replay: where a branch comes back, the local
+            // branches go on to a box that holds the loop (not traced twice).
+            Some((b, Some(outer))) => {
+                let closed = boundary::close(&self.arm, b, outer, &self.trace_options(outer));
+                self.replay_on(&RegionMap::new(closed)?, target, optimal)
             }
-            Some((b, _)) => self.replay_on(&RegionMap::new(b)?, target, optimal),
+            Some((b, None)) => self.replay_on(&RegionMap::new(b)?, target, optimal),
         }
     }
 

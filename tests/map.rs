@@ -174,6 +174,49 @@ fn traced_points_are_roots_found_afresh_and_rest_to_rest_by_an_independent_integ
     assert!(resolved >= 60, "only {resolved} points re-solved");
 }
 
+/// Where a branch traced over a small box comes back into it, `boundary::close` grows the
+/// box until none does: the regions of every point 0.2 or more inside the small box are
+/// then those of the map over the whole box (at l = 0.5 the branches fold back at
+/// distances 2.35 → 2.25, 5.14 → 4.43 and 5.37 → 5.05).
+#[test]
+fn a_closed_local_boundary_classifies_its_box_as_the_whole_map() {
+    let arm = Arm::paper().with_l(0.5).unwrap();
+    let whole_opts = TraceOptions::default();
+    let e = whole_opts.extent;
+    let whole = RegionMap::trace(&arm, [0.0, 0.0], &whole_opts).unwrap();
+    let (mut grown, mut differ_unclosed) = (0, 0);
+    for r in [2.3, 4.6, 4.8, 5.0, 5.1, 5.2, 5.3] {
+        let opts = TraceOptions {
+            extent: r,
+            ..whole_opts
+        };
+        let b = boundary::trace(&arm, [0.0, 0.0], &opts);
+        let back = b
+            .branches
+            .iter()
+            .any(|br| boundary::returns_into(&arm, [0.0, 0.0], br, r, e, &opts));
+        assert!(back, "r = {r}: a branch comes back");
+        let unclosed = RegionMap::new(b.clone()).unwrap();
+        let closed = boundary::close(&arm, b, e, &whole_opts);
+        assert!(closed.extent > r);
+        grown += usize::from(closed.extent < e);
+        let map = RegionMap::new(closed).unwrap();
+        let n = ((r - 0.2) / 0.05).floor() as i32;
+        let mut differs = false;
+        for i in -n..=n {
+            for j in -n..=n {
+                let p = [0.05 * i as f64, 0.05 * j as f64];
+                assert_eq!(map.classify(p, 1e-9), whole.classify(p, 1e-9), "r = {r}, {p:?}");
+                differs |= unclosed.classify(p, 1e-9) != whole.classify(p, 1e-9);
+            }
+        }
+        differ_unclosed += usize::from(differs);
+    }
+    // Growing stops short of the whole box in most cases, and is needed in some.
+    assert!(grown >= 4, "grown boxes smaller than the whole: {grown}");
+    assert!(differ_unclosed >= 2, "the small maps that differ: {differ_unclosed}");
+}
+
 #[test]
 fn traced_points_are_rest_to_rest_and_closely_spaced() {
     let arm = Arm::paper().with_l(0.5).unwrap();

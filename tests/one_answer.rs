@@ -115,6 +115,46 @@ fn solve_equals_the_sweep_at_grid_points() {
     }
 }
 
+/// Where a branch of the local boundary comes back into its box, `solve` continues the
+/// branches to a larger box until none does: its answers there equal the sweep's (over
+/// the whole map) at grid nodes whose local boxes have such a branch.
+#[test]
+fn solve_on_a_grown_local_map_equals_the_sweep() {
+    use regionmap::boundary::{self, TraceOptions};
+    let arm = Arm::paper().with_l(0.5).unwrap();
+    let problem = Problem::builder().arm(arm).build().unwrap();
+    let ms = problem.sweep(&Silent).unwrap();
+    let e = problem.options().extent;
+    // The local box of `solve` (its half-width as in pipeline::local_boundary).
+    let halo = (sweep::REPAIR_PASSES + 1) as f64 * problem.lattice().spacing();
+    let mut checked = 0;
+    for p in ms.sweep.points.iter().step_by(7) {
+        let r = 1.05 * (p.phi[0].abs().max(p.phi[1].abs()) + halo) + 0.1;
+        if r >= e || p.answer.is_none() {
+            continue;
+        }
+        let opts = TraceOptions {
+            extent: r,
+            ..TraceOptions::default()
+        };
+        let b = boundary::trace(&arm, [0.0, 0.0], &opts);
+        if !b
+            .branches
+            .iter()
+            .any(|br| boundary::returns_into(&arm, [0.0, 0.0], br, r, e, &opts))
+        {
+            continue;
+        }
+        let t = problem.solve(p.phi).unwrap();
+        assert_eq!(Some(&t.answer), p.answer.as_ref(), "at {:?}", p.phi);
+        checked += 1;
+        if checked == 16 {
+            break;
+        }
+    }
+    assert_eq!(checked, 16, "nodes with a returning local branch");
+}
+
 /// The optimum of `solve --optimal` equals the optimal sweep's at grid points: a few
 /// spread over the grid, every node whose three-switch answer the lateral repair changed
 /// (its analysis is of the final answer, its children's of the tree value) and every child
