@@ -206,7 +206,11 @@ fn a_closed_local_boundary_classifies_its_box_as_the_whole_map() {
         for i in -n..=n {
             for j in -n..=n {
                 let p = [0.05 * i as f64, 0.05 * j as f64];
-                assert_eq!(map.classify(p, 1e-9), whole.classify(p, 1e-9), "r = {r}, {p:?}");
+                assert_eq!(
+                    map.classify(p, 1e-9),
+                    whole.classify(p, 1e-9),
+                    "r = {r}, {p:?}"
+                );
                 differs |= unclosed.classify(p, 1e-9) != whole.classify(p, 1e-9);
             }
         }
@@ -214,7 +218,10 @@ fn a_closed_local_boundary_classifies_its_box_as_the_whole_map() {
     }
     // Growing stops short of the whole box in most cases, and is needed in some.
     assert!(grown >= 4, "grown boxes smaller than the whole: {grown}");
-    assert!(differ_unclosed >= 2, "the small maps that differ: {differ_unclosed}");
+    assert!(
+        differ_unclosed >= 2,
+        "the small maps that differ: {differ_unclosed}"
+    );
 }
 
 #[test]
