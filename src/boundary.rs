@@ -153,6 +153,12 @@ struct Eval {
     x: State,
 }
 
+/// The one-switch relay of `mode` with switchings `t1`, `t2` and `T = 2 t1` (momentum law).
+fn relay_at(arm: &Arm, mode: OneSwitchMode, t1: f64, t2: f64) -> crate::control::Relay {
+    mode.relay(arm, t1, t2, 2.0 * t1)
+        .expect("0 ≤ t2 ≤ 2 t1 by construction")
+}
+
 fn eval_g(
     arm: &Arm,
     x0: State,
@@ -161,9 +167,7 @@ fn eval_g(
     t2: f64,
     tol: Tolerance,
 ) -> Result<Eval, IntegrationError> {
-    let u = mode
-        .relay(arm, t1, t2, 2.0 * t1)
-        .expect("0 ≤ t2 ≤ 2 t1 by construction");
+    let u = relay_at(arm, mode, t1, t2);
     let s = integrate::sensitivity(arm, x0, &u, tol)?;
     let x = s.x_final;
     let (g, grad) = g_at(arm, &x);
@@ -199,9 +203,7 @@ fn eval_g_state(
     t2: f64,
     tol: Tolerance,
 ) -> Result<(f64, State), IntegrationError> {
-    let u = mode
-        .relay(arm, t1, t2, 2.0 * t1)
-        .expect("0 ≤ t2 ≤ 2 t1 by construction");
+    let u = relay_at(arm, mode, t1, t2);
     let x = integrate::final_state(arm, x0, &u, tol)?;
     Ok((g_at(arm, &x).0, x))
 }
@@ -379,9 +381,7 @@ fn finish(
     t2: f64,
     opts: &TraceOptions,
 ) -> Result<BoundaryPoint, BoundaryFailure> {
-    let u = mode
-        .relay(arm, t1, t2, 2.0 * t1)
-        .expect("0 ≤ t2 ≤ 2 t1 by construction");
+    let u = relay_at(arm, mode, t1, t2);
     let x = integrate::final_state(arm, x0, &u, verification_tol(opts.tol))?;
     let residual = x[1].abs().max(x[3].abs());
     if residual > opts.residual_tol {

@@ -87,29 +87,11 @@ fn notes_boundary_point_at_l_0_2() {
     assert!(p.residual <= 1e-10);
 }
 
-/// The end state under `u` by the `differential-equations` crate's DOP853 (rtol = atol =
-/// 1e-13), arc by arc: an integrator independent of regionmap's.
+/// The end state under `u` by the reference integrator, arc by arc.
 fn reference_end(arm: &Arm, u: &regionmap::control::Relay) -> [f64; 4] {
-    use differential_equations::prelude::*;
-    struct Arc1 {
-        arm: Arm,
-        m: [f64; 2],
-    }
-    impl ODE<f64, [f64; 4]> for Arc1 {
-        fn diff(&self, _t: f64, y: &[f64; 4], dydt: &mut [f64; 4]) {
-            *dydt = self.arm.rhs(y, self.m);
-        }
-    }
-    let mut x = [0.0; 4];
-    for a in u.arcs() {
-        let method = ExplicitRungeKutta::dop853().rtol(1e-13).atol(1e-13);
-        let sol = IVP::ode(&Arc1 { arm: *arm, m: a.m }, a.t0, a.t1, x)
-            .method(method)
-            .solve()
-            .expect("reference integration");
-        x = *sol.last().unwrap().1;
-    }
-    x
+    u.arcs().iter().fold([0.0; 4], |x, a| {
+        common::reference_piece(arm, x, a.t0, a.t1, &|_| a.m)
+    })
 }
 
 #[test]

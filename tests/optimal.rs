@@ -209,16 +209,6 @@ fn normalisation_drops_switches_at_the_ends_and_cancelling_pairs() {
 /// Catmull–Rom interpolant of the reported singular torque on it), integrated by the
 /// `differential-equations` crate: independent of the shooting's own feedback law.
 fn resimulate_singular(arm: &Arm, o: &optimal::Optimum) -> [f64; 4] {
-    use differential_equations::prelude::*;
-    struct Model<'a> {
-        arm: Arm,
-        torque: &'a dyn Fn(f64) -> [f64; 2],
-    }
-    impl ODE<f64, [f64; 4]> for Model<'_> {
-        fn diff(&self, t: f64, y: &[f64; 4], dydt: &mut [f64; 4]) {
-            *dydt = self.arm.rhs(y, (self.torque)(t));
-        }
-    }
     let s = o.singular.as_ref().unwrap();
     let arc = &s.control.arc;
     let d = arc.drive - 1;
@@ -276,16 +266,7 @@ fn resimulate_singular(arm: &Arm, o: &optimal::Optimum) -> [f64; 4] {
         let m_arc = torque(mid);
         let on = mid > arc.t_entry && mid < arc.t_exit;
         let f = move |t: f64| if on { torque(t) } else { m_arc };
-        let model = Model {
-            arm: *arm,
-            torque: &f,
-        };
-        let method = ExplicitRungeKutta::dop853().rtol(1e-13).atol(1e-13);
-        let sol = IVP::ode(&model, w[0], w[1], x)
-            .method(method)
-            .solve()
-            .expect("reference integration");
-        x = *sol.last().unwrap().1;
+        x = common::reference_piece(arm, x, w[0], w[1], &f);
     }
     x
 }

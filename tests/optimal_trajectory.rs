@@ -3,9 +3,10 @@
 //! `differential-equations` crate), meet the target. Bang arcs are integrated at their
 //! constant torque, singular arcs at the linear interpolant of the exported torque.
 
+mod common;
+
 use std::process::{Command, Output};
 
-use differential_equations::prelude::*;
 use regionmap::model::Arm;
 use serde_json::Value;
 
@@ -14,29 +15,6 @@ fn run(args: &[&str]) -> Output {
         .args(args)
         .output()
         .expect("binary runs")
-}
-
-/// The dynamics (1.1) with a torque given as a function of time.
-struct Model<'a> {
-    arm: Arm,
-    torque: &'a dyn Fn(f64) -> [f64; 2],
-}
-
-impl ODE<f64, [f64; 4]> for Model<'_> {
-    fn diff(&self, t: f64, y: &[f64; 4], dydt: &mut [f64; 4]) {
-        *dydt = self.arm.rhs(y, (self.torque)(t));
-    }
-}
-
-/// `x(b)` from `x(a)` under `torque`, smooth on `[a, b]`.
-fn piece(arm: &Arm, x: [f64; 4], a: f64, b: f64, torque: &dyn Fn(f64) -> [f64; 2]) -> [f64; 4] {
-    let model = Model { arm: *arm, torque };
-    let method = ExplicitRungeKutta::dop853().rtol(1e-13).atol(1e-13);
-    let sol = IVP::ode(&model, a, b, x)
-        .method(method)
-        .solve()
-        .expect("reference integration");
-    *sol.last().unwrap().1
 }
 
 /// One arc of the JSON's `optimal.control`.
@@ -135,7 +113,7 @@ fn assert_meets_target(c: &Case, arm: &Arm, pieces: &[Piece], what: &str) {
             let w = (t - a) / (b - a);
             std::array::from_fn(|d| ends[d][0] + w * (ends[d][1] - ends[d][0]))
         };
-        x = piece(arm, x, a, b, &torque);
+        x = common::reference_piece(arm, x, a, b, &torque);
     }
     let err = end_error(x, c.target);
     eprintln!(

@@ -86,3 +86,32 @@ pub fn max_time_diff(a: &SwitchTimes, b: &SwitchTimes) -> f64 {
         .iter()
         .fold(0.0, |m, v| m.max(v.abs()))
 }
+
+/// `x(b)` from `x(a)` under `torque` (smooth on `[a, b]`), by the `differential-equations`
+/// crate's DOP853 at rtol = atol = 1e-13: the reference integrator, independent of
+/// regionmap's.
+pub fn reference_piece(
+    arm: &Arm,
+    x: [f64; 4],
+    a: f64,
+    b: f64,
+    torque: &dyn Fn(f64) -> [f64; 2],
+) -> [f64; 4] {
+    use differential_equations::prelude::*;
+    struct Model<'a> {
+        arm: Arm,
+        torque: &'a dyn Fn(f64) -> [f64; 2],
+    }
+    impl ODE<f64, [f64; 4]> for Model<'_> {
+        fn diff(&self, t: f64, y: &[f64; 4], dydt: &mut [f64; 4]) {
+            *dydt = self.arm.rhs(y, (self.torque)(t));
+        }
+    }
+    let model = Model { arm: *arm, torque };
+    let method = ExplicitRungeKutta::dop853().rtol(1e-13).atol(1e-13);
+    let sol = IVP::ode(&model, a, b, x)
+        .method(method)
+        .solve()
+        .expect("reference integration");
+    *sol.last().unwrap().1
+}
