@@ -8,7 +8,8 @@ With several `--bin`, runs are interleaved (A, B, A, B, …) so that both binari
 same machine load. Defaults: target/release/regionmap, 5 runs of each map, 40 of `solve`.
 Prints one line per command and binary: median, min and max in seconds. With
 `--optimal-random`, instead times `solve --optimal` once at each random target of
-scripts/compare/direct_transcription.py (same generator and seed) and prints the median.
+scripts/compare/direct_transcription.py (same generator and seed) and prints the median;
+with several `--bin`, target by target in turn, and the paired median difference.
 Standard library only.
 """
 
@@ -61,26 +62,34 @@ def main():
 
 
 def optimal_random(bins, specs, seed):
-    for b in bins:
-        every = []
-        for spec in specs:
-            l, count = spec.split("=")
-            rng = random.Random(seed)
-            e = 2.0 * math.pi
-            ts = []
-            for _ in range(int(count)):
-                tg = (round(rng.uniform(-e, e), 6), round(rng.uniform(-e, e), 6))
+    # With several binaries, each target is run by each binary in turn (A, B, A, B, ...),
+    # so that all see the same machine load; the paired median difference is printed too.
+    every = {b: [] for b in bins}
+    for spec in specs:
+        l, count = spec.split("=")
+        rng = random.Random(seed)
+        e = 2.0 * math.pi
+        ts = {b: [] for b in bins}
+        for _ in range(int(count)):
+            tg = (round(rng.uniform(-e, e), 6), round(rng.uniform(-e, e), 6))
+            for b in bins:
                 cmd = [b, "solve", "--l", l, "--target", f"{tg[0]},{tg[1]}", "--optimal", "--json"]
                 t = time.perf_counter()
                 out = subprocess.run(cmd, capture_output=True)
-                ts.append(time.perf_counter() - t)
+                ts[b].append(time.perf_counter() - t)
                 if out.returncode != 0:
                     raise SystemExit(f"{cmd} failed: {out.stderr.decode()}")
-            every += ts
+        for b in bins:
+            every[b] += ts[b]
             print(f"solve --optimal, l = {l}, {count} random targets  {os.path.relpath(b):<30} "
-                  f"median {statistics.median(ts):.4f} s (min {min(ts):.4f}, max {max(ts):.4f})")
-        print(f"solve --optimal, all {len(every)} targets  {os.path.relpath(b):<30} "
-              f"median {statistics.median(every):.4f} s")
+                  f"median {statistics.median(ts[b]):.4f} s (min {min(ts[b]):.4f}, max {max(ts[b]):.4f})")
+    for b in bins:
+        print(f"solve --optimal, all {len(every[b])} targets  {os.path.relpath(b):<30} "
+              f"median {statistics.median(every[b]):.4f} s")
+    for b in bins[1:]:
+        d = [y - x for x, y in zip(every[bins[0]], every[b])]
+        print(f"paired median difference {os.path.relpath(b)} - {os.path.relpath(bins[0])}: "
+              f"{statistics.median(d):+.4f} s")
 
 
 if __name__ == "__main__":
