@@ -257,6 +257,16 @@ fn solve_on_line(
     let mut loose = loose_tol != opts.tol;
     // The slope of the last loose evaluation, for the first one at the solve tolerance.
     let mut loose_slope: Option<f64> = None;
+    // A Newton step without a bracket: at most half the scale, inside the feasible σ.
+    let unbracketed = |sig: f64, newton: f64| {
+        let lim = 0.5 * scale;
+        newton.clamp(sig - lim, sig + lim).clamp(s_lo, s_hi)
+    };
+    // The point at σ, where its re-simulation verifies it.
+    let verified_at = |s: f64| {
+        let [n1, n2] = at(s);
+        finish(arm, x0, start, mode, n1, n2, opts).ok()
+    };
     for it in 0..60 {
         let [t1, t2] = at(sig);
         if let Some(slope) = loose_slope.take() {
@@ -267,15 +277,12 @@ fn solve_on_line(
             if vmax <= 1e-2 * opts.residual_tol {
                 return finish(arm, x0, start, mode, t1, t2, opts);
             }
-            let lim = 0.5 * scale;
-            let next = (sig - g / slope)
-                .clamp(sig - lim, sig + lim)
-                .clamp(s_lo, s_hi);
-            if vmax <= 1e-6 && next.is_finite() {
-                let [n1, n2] = at(next);
-                if let Ok(p) = finish(arm, x0, start, mode, n1, n2, opts) {
-                    return Ok(p);
-                }
+            let next = unbracketed(sig, sig - g / slope);
+            if vmax <= 1e-6
+                && next.is_finite()
+                && let Some(p) = verified_at(next)
+            {
+                return Ok(p);
             }
         }
         let tol = if loose { loose_tol } else { opts.tol };
@@ -310,17 +317,14 @@ fn solve_on_line(
         let next = match bracket {
             Some((a, _, b, _)) if !(newton > a && newton < b) => 0.5 * (a + b),
             Some(_) => newton,
-            None if newton.is_finite() => {
-                let lim = 0.5 * scale;
-                newton.clamp(sig - lim, sig + lim).clamp(s_lo, s_hi)
-            }
+            None if newton.is_finite() => unbracketed(sig, newton),
             None => (sig + 0.5 * scale).min(s_hi),
         };
-        if !loose && vmax <= 1e-6 {
-            let [n1, n2] = at(next);
-            if let Ok(p) = finish(arm, x0, start, mode, n1, n2, opts) {
-                return Ok(p);
-            }
+        if !loose
+            && vmax <= 1e-6
+            && let Some(p) = verified_at(next)
+        {
+            return Ok(p);
         }
         if !loose && vmax <= opts.residual_tol && (next - sig).abs() <= 1e-10 * scale {
             return finish(arm, x0, start, mode, t1, t2, opts);

@@ -11,8 +11,8 @@
 //! continuation tree of the problem's lattice ([`crate::sweep::lattice`]), so
 //! [`Problem::solve`] walks that chain and returns, for a grid point, exactly what the
 //! sweep computes there. The region of a target comes from Φ0(l) traced over the box
-//! around the start that holds the chain, which is a prefix of the map's own trace (the
-//! whole box is traced where a branch might re-enter it).
+//! around the start that holds the chain, which is a prefix of the map's own trace (grown
+//! until no branch re-enters it, [`boundary::close`]).
 
 use std::collections::HashMap;
 
