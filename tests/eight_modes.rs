@@ -6,10 +6,14 @@
 //!
 //! Known limit: a solution sheet that the chains of parents reach only through targets
 //! where the mode has no solution is found only as far as the lateral repair reaches
-//! (`REPAIR_PASSES` steps). At l = 0.5 this leaves a wedge along the bottom-left edge
-//! (25 of 10,201 targets, rows 0–5) where mode (3.1)(2) α = 1, β = 0 is up to 20 %
-//! faster than the answer; misses within [`EDGE_ROWS`] grid steps of the box's edge are
-//! printed, not asserted (see the README's Limitations).
+//! (`REPAIR_PASSES` steps). At l = 0.5 this leaves two mirror corners of the default
+//! grid (bottom-left and top-right, 41 targets each, within 12 columns and 8 rows of the
+//! corner) where the multi-start finds a faster control: at 25 of them the other kind
+//! ((3.1)(2) with the region's α, β = 0 at the bottom left) by 14.5–31.3 %, at 16 the
+//! region's kind with the other β by 0.6–4.2 %. Misses within [`EDGE_ROWS`] grid steps of
+//! the box's edge are printed, not asserted; 9 per corner lie deeper (rows 3–5), so a
+//! sample that hits them fails (see the README's Limitations). The ignored test
+//! `corner_misses_mirror_each_other` measures both corners (10 min on 2 cores).
 
 mod common;
 
@@ -186,5 +190,65 @@ fn the_answer_is_the_fastest_of_all_eight_modes_at_l_0_5() {
         "{} misses:\n{}",
         misses.len(),
         misses.join("\n")
+    );
+}
+
+/// Grid steps from a corner, along each edge, of the windows the corner test searches.
+const CORNER: (usize, usize) = (16, 10);
+
+/// The misses in the bottom-left and top-right corners of the l = 0.5 map: where the
+/// exhaustive multi-start beats the sweep by more than 1e-9 relative. Both the sweep and
+/// the multi-start are centrally symmetric (the start is (0, 0)), so the misses must be:
+/// each corner's set is the other's mirror, with the same relative gaps. Prints each
+/// corner's map of misses and their count. `cargo test --release --test eight_modes --
+/// --ignored --nocapture`.
+#[test]
+#[ignore = "a measurement: 320 exhaustive multi-starts, about 10 min on 2 cores"]
+fn corner_misses_mirror_each_other() {
+    let arm = Arm::paper().with_l(0.5).unwrap();
+    let problem = Problem::builder().arm(arm).build().unwrap();
+    let ms = problem.sweep(&Silent).unwrap();
+    let (pts, n) = (&ms.sweep.points, ms.sweep.n());
+    let window: Vec<(usize, usize)> = (0..CORNER.1)
+        .flat_map(|j| (0..CORNER.0).map(move |i| (i, j)))
+        .collect();
+    let gap = |k: usize| -> Option<f64> {
+        let p = &pts[k];
+        let t = p.t_three_switch().filter(|&t| t > 0.0)?;
+        let (t_or, _) = exhaustive(&arm, &ms.map.boundary, &Endpoints::from_origin(p.phi))?;
+        (t > t_or * (1.0 + 1e-9)).then_some(t / t_or - 1.0)
+    };
+    let gaps: Vec<(Option<f64>, Option<f64>)> = window
+        .par_iter()
+        .map(|&(i, j)| (gap(j * n + i), gap((n - 1 - j) * n + (n - 1 - i))))
+        .collect();
+    let mut count = 0;
+    for row in (0..CORNER.1).rev() {
+        let line: String = (0..CORNER.0)
+            .map(|i| match gaps[row * CORNER.0 + i].0 {
+                Some(g) if g > 0.05 => '#',
+                Some(_) => '+',
+                None => '.',
+            })
+            .collect();
+        println!("{line}");
+    }
+    for (&(i, j), (bl, tr)) in window.iter().zip(&gaps) {
+        count += usize::from(bl.is_some());
+        match (bl, tr) {
+            (Some(a), Some(b)) => assert!(
+                (a - b).abs() <= 1e-6 * a.max(1e-3),
+                "({i}, {j}): {a} vs {b}"
+            ),
+            (None, None) => {}
+            _ => panic!("({i}, {j}) from the corner: bottom-left {bl:?}, top-right {tr:?}"),
+        }
+    }
+    let worst = gaps.iter().filter_map(|g| g.0).fold(0.0, f64::max);
+    println!(
+        "bottom-left corner ({}×{} nodes; '#' > 5 %, '+' below): {count} misses, worst {:.1} %; the top-right mirrors it",
+        CORNER.0,
+        CORNER.1,
+        100.0 * worst
     );
 }

@@ -8,10 +8,11 @@
 //! for the frozen mass matrix, then the nearest point of a bounding branch of Φ0 (a
 //! degenerate three-switch solution), then continuation in `l` from `l = 0`. The six other
 //! modes are continued from the parent's solution (from the closed form where there is
-//! no parent); where no mode
-//! converged so, the other kind gets the full discovery, and then the multi-start grid.
-//! The fastest solution of all modes is reported (the first of equal T): the region says
-//! which kind the paper's construction calls for, not which is faster.
+//! no parent); where no mode converged so, the other kind gets the full discovery, and
+//! then the multi-start grid. The fastest solution of all modes found is reported (the
+//! first of equal T): the region says which kind the paper's construction calls for, not
+//! which is faster. A sheet that no chain carries and no seed meets is missed (README,
+//! Limitations: two corners of the `l = 0.5` map).
 
 use super::solver::{continuation_in_l, multistart_any, solve_from_seeds};
 use super::{Answer, Candidate, ModeSolution, Seed, SolveFailure, SolverOptions};
