@@ -193,6 +193,11 @@ fn g_at(arm: &Arm, x: &State) -> (f64, State) {
     (g, [dd, b / norm, -dd, -a / norm])
 }
 
+/// The rest condition's residual at the end state `x`: the larger end speed.
+fn rest_residual(x: &State) -> f64 {
+    x[1].abs().max(x[3].abs())
+}
+
 /// `g` and the end state alone (no derivatives): the same states as [`eval_g`], whose
 /// steps the state alone controls.
 fn eval_g_state(
@@ -273,7 +278,7 @@ fn solve_on_line(
             // That slope is off by the loose tolerance and the last loose step (|v| ≤
             // 1e-4 before it); where its step does not verify, the full evaluation below.
             let (g, x) = eval_g_state(arm, x0, mode, t1, t2, opts.tol)?;
-            let vmax = x[1].abs().max(x[3].abs());
+            let vmax = rest_residual(&x);
             if vmax <= 1e-2 * opts.residual_tol {
                 return finish(arm, x0, start, mode, t1, t2, opts);
             }
@@ -288,7 +293,7 @@ fn solve_on_line(
         let tol = if loose { loose_tol } else { opts.tol };
         let ev = eval_g(arm, x0, mode, t1, t2, tol)?;
         last = ev.g.abs();
-        let vmax = ev.x[1].abs().max(ev.x[3].abs());
+        let vmax = rest_residual(&ev.x);
         if !loose && vmax <= 1e-2 * opts.residual_tol {
             return finish(arm, x0, start, mode, t1, t2, opts);
         }
@@ -387,7 +392,7 @@ fn finish(
 ) -> Result<BoundaryPoint, BoundaryFailure> {
     let u = relay_at(arm, mode, t1, t2);
     let x = integrate::final_state(arm, x0, &u, verification_tol(opts.tol))?;
-    let residual = x[1].abs().max(x[3].abs());
+    let residual = rest_residual(&x);
     if residual > opts.residual_tol {
         return Err(BoundaryFailure::Verification { residual });
     }
