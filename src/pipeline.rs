@@ -27,7 +27,7 @@ use crate::optimal::{Analysis, OptimumOptions, Starts};
 pub use crate::progress::{Phase, Progress, Silent};
 use crate::region::{MapError, RegionMap};
 use crate::sweep::{self, Lattice, Node, Replay, Sweep, SweepOptions};
-use crate::three_switch::strategy::Context;
+use crate::three_switch::strategy::{self, Context};
 use crate::three_switch::{Answer, SolverOptions};
 
 /// Options of a problem, validated when the problem is built.
@@ -498,26 +498,34 @@ impl Problem {
         Ok(ms)
     }
 
-    /// Φ0(l) over the smallest box around the start that holds every node the replay
+    /// Half-width of the smallest box around the start that holds every node the replay
     /// of `target` looks at: within `REPAIR_PASSES + 1` grid steps of the target (its
     /// anchor and the window of the repair passes), no farther from the start, each with
-    /// its boundary seeds within `seed_box` of the start. `None` where that box is not
-    /// smaller than the problem's (use the problem's map); else the local boundary and
-    /// the half-width of the box it must not come back into.
-    fn local_boundary(&self, target: [f64; 2]) -> Option<(Boundary, Option<f64>)> {
+    /// its boundary seeds within [`strategy::seed_box`] of the start. `None` where that
+    /// box is not smaller than the problem's: `solve` then uses the problem's map.
+    ///
+    /// ```
+    /// use regionmap::pipeline::Problem;
+    /// let p = Problem::builder().build().unwrap();
+    /// let r = p.local_extent([1.0, 2.0]).unwrap();
+    /// assert!(r > 2.0 && r < p.options().extent);
+    /// assert_eq!(p.local_extent([6.0, -6.0]), None);
+    /// ```
+    pub fn local_extent(&self, target: [f64; 2]) -> Option<f64> {
         let s = self.start;
-        let e = self.options.extent;
         let reach = (target[0] - s[0]).abs().max((target[1] - s[1]).abs());
-        let inside = reach <= e;
         let halo = (sweep::REPAIR_PASSES + 1) as f64 * self.lattice().spacing();
-        let r = 1.05 * (reach + halo) + 0.1;
-        if inside && r >= e {
-            return None;
-        }
-        Some((
-            boundary::trace(&self.arm, s, &self.trace_options(r)),
-            inside.then_some(e),
-        ))
+        let r = strategy::seed_reach(reach + halo);
+        (!self.in_box(target) || r < self.options.extent).then_some(r)
+    }
+
+    /// Φ0(l) over [`Problem::local_extent`]'s box: `None` where the problem's map is
+    /// used; else the local boundary and the half-width of the box it must not come back
+    /// into (none for a target outside the problem's box).
+    fn local_boundary(&self, target: [f64; 2]) -> Option<(Boundary, Option<f64>)> {
+        let r = self.local_extent(target)?;
+        let b = boundary::trace(&self.arm, self.start, &self.trace_options(r));
+        Some((b, self.in_box(target).then_some(self.options.extent)))
     }
 
     fn in_box(&self, target: [f64; 2]) -> bool {

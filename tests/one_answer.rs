@@ -125,14 +125,12 @@ fn solve_on_a_grown_local_map_equals_the_sweep() {
     let problem = Problem::builder().arm(arm).build().unwrap();
     let ms = problem.sweep(&Silent).unwrap();
     let e = problem.options().extent;
-    // The local box of `solve` (its half-width as in pipeline::local_boundary).
-    let halo = (sweep::REPAIR_PASSES + 1) as f64 * problem.lattice().spacing();
     let mut checked = 0;
     for p in ms.sweep.points.iter().step_by(7) {
-        let r = 1.05 * (p.phi[0].abs().max(p.phi[1].abs()) + halo) + 0.1;
-        if r >= e || p.answer.is_none() {
+        // The local box of `solve`.
+        let Some(r) = problem.local_extent(p.phi).filter(|_| p.answer.is_some()) else {
             continue;
-        }
+        };
         let opts = TraceOptions {
             extent: r,
             ..TraceOptions::default()

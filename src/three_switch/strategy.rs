@@ -309,6 +309,11 @@ pub fn seed_box(start: [f64; 2], target: [f64; 2]) -> f64 {
     let r = (target[0] - start[0])
         .abs()
         .max((target[1] - start[1]).abs());
+    seed_reach(r)
+}
+
+/// [`seed_box`] of a target at Chebyshev distance `r` from the start.
+pub fn seed_reach(r: f64) -> f64 {
     1.05 * r + 0.1
 }
 
