@@ -289,6 +289,20 @@ fn normalized_exact(u: &Relay) -> Relay {
     Relay::new(u.limits(), first, switches, t_final).expect("a subset of valid switches")
 }
 
+/// A step of [`optimise_structure`] whose predicted gain is at most this fraction of T is
+/// not taken: the restored points meet the end conditions to `1e-2·residual_tol`, which
+/// fixes T no better than that, and the line search of such a step (predicted gains of
+/// 1e-20·T are common at the end of a search) fails on round-off after ten restorations.
+const NEGLIGIBLE_GAIN: f64 = 1e-13;
+
+/// Integration tolerance (never tighter than asked) of the shifted points whose Jacobians
+/// give [`optimise_structure`] its reduced Hessian by differences (step `1e-6·T`): an
+/// error of 1e-4 of the Hessian, which only steers the steps (restoration and the
+/// reduced gradient use the full tolerance). On the 150 comparison targets the searches
+/// take as many steps as with the full tolerance (24,750 against 24,738) for 4.7 % less
+/// integration work in all.
+const HESSIAN_TOL: f64 = 1e-10;
+
 /// Minimises T for a structure (first signs and switch counts), starting from a
 /// feasible point; arcs are removed when a step is blocked by their bound. Returns the
 /// best feasible point reached and the iterations.
@@ -299,6 +313,10 @@ fn optimise_structure(
     opts: &OptimumOptions,
 ) -> Result<(Durations, usize), OptimumFailure> {
     let aim = 1e-2 * opts.residual_tol;
+    let hessian_tol = Tolerance {
+        rtol: opts.tol.rtol.max(HESSIAN_TOL),
+        atol: opts.tol.atol.max(HESSIAN_TOL),
+    };
     let (mut cur, mut j) = start;
     let mut iterations = 0;
     // Step length that worked last time (grown after a success): far from the optimum
@@ -342,7 +360,7 @@ fn optimise_structure(
                 .enumerate()
                 .map(|(i, v)| v + h * z[(i, col)])
                 .collect();
-            let (_, jp) = constraints(arm, e, &cur.with_flat(&shifted), opts.tol)?;
+            let (_, jp) = constraints(arm, e, &cur.with_flat(&shifted), hessian_tol)?;
             wz.set_column(col, &((jp.transpose() * &mu - &base_gl) / h));
         }
         let hr = z.transpose() * &wz;
@@ -351,6 +369,9 @@ fn optimise_structure(
         let step_red = reduced_step(&hr, &r, t_now);
         let step = &z * &step_red;
         let predicted = -r.dot(&step_red);
+        if predicted <= NEGLIGIBLE_GAIN * t_now {
+            break;
+        }
         // Largest step keeping every duration ≥ 0, and the arcs that block it.
         let base = cur.flat();
         let mut alpha_max: f64 = 1.0;
@@ -607,11 +628,22 @@ fn search_from(
     for needles in 0..=opts.max_needles {
         let (found, it) = optimise_structure(arm, e, point, opts)?;
         iterations += it;
-        // Arcs far shorter than the motion that cost nothing to drop are round-off.
+        // Arcs far shorter than the motion that cost nothing to drop are round-off; the
+        // structure is optimised again only where one is dropped (without one, pruning
+        // only round-trips the durations through switching times: the same point up to
+        // the last bits, whose optimisation repeats this one).
         let mut found = found;
-        let pruned = without_short_arcs(&found, 1e-6 * found.t_final());
-        if pruned != found
-            && let Ok((p, jp)) = restore(arm, e, &pruned, opts.tol, aim, &[], 15)
+        let short = 1e-6 * found.t_final();
+        if found.d.iter().flatten().any(|&v| v <= short)
+            && let Ok((p, jp)) = restore(
+                arm,
+                e,
+                &without_short_arcs(&found, short),
+                opts.tol,
+                aim,
+                &[],
+                15,
+            )
             && p.t_final() <= found.t_final() + 1e-10
         {
             found = optimise_structure(arm, e, (p, jp), opts)?.0;
