@@ -292,9 +292,9 @@ fn normalized_exact(u: &Relay) -> Relay {
 /// A step of [`optimise_structure`] whose predicted gain is at most this fraction of T is
 /// not taken: a few units in the last place of T, a gain binary64 cannot show. The line
 /// search of such a step (predicted gains of 1e-20·T are common at the end of a search)
-/// fails on round-off after ten restorations. (At 1e-13, a gain the restored points do
-/// not resolve either, certificates within 1e-8 of the violation tolerance flipped
-/// both ways: two mirror pairs and one target of the 61×61 map at l = 0.2.)
+/// fails on round-off after ten restorations. (At 1e-13 seven targets of the 61×61 map
+/// at l = 0.2 changed their verdict, both ways; at 1e-15 one does: (5.6549, 3.3510)
+/// ends 3.3e-10 slower and uncertified, while its mirror stays certified.)
 const NEGLIGIBLE_GAIN: f64 = 1e-15;
 
 /// Integration tolerance (never tighter than asked) of the shifted points whose Jacobians
