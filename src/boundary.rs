@@ -255,10 +255,7 @@ fn solve_on_line(
     // The first evaluation at the solve tolerance after loose ones is of the state alone
     // (the same states as with derivatives: the state alone steers the steps), its
     // Newton step taken with the last loose slope.
-    let loose_tol = Tolerance {
-        rtol: opts.tol.rtol.max(1e-8),
-        atol: opts.tol.atol.max(1e-8),
-    };
+    let loose_tol = opts.tol.at_least(1e-8);
     let mut loose = loose_tol != opts.tol;
     // The slope of the last loose evaluation, for the first one at the solve tolerance.
     let mut loose_slope: Option<f64> = None;

@@ -23,6 +23,21 @@ impl Tolerance {
             atol: tol,
         }
     }
+
+    /// This tolerance loosened to at least `tol` in each part, never tightened: the
+    /// looser evaluations far from a root, and those that only steer steps.
+    ///
+    /// ```
+    /// use regionmap::integrate::Tolerance;
+    /// let t = Tolerance { rtol: 1e-12, atol: 1e-7 }.at_least(1e-8);
+    /// assert_eq!((t.rtol, t.atol), (1e-8, 1e-7));
+    /// ```
+    pub fn at_least(self, tol: f64) -> Self {
+        Self {
+            rtol: self.rtol.max(tol),
+            atol: self.atol.max(tol),
+        }
+    }
 }
 
 /// The default: `rtol = atol = 1e-12`, which keeps end states of this problem within

@@ -315,10 +315,7 @@ fn optimise_structure(
     opts: &OptimumOptions,
 ) -> Result<(Durations, usize), OptimumFailure> {
     let aim = 1e-2 * opts.residual_tol;
-    let hessian_tol = Tolerance {
-        rtol: opts.tol.rtol.max(HESSIAN_TOL),
-        atol: opts.tol.atol.max(HESSIAN_TOL),
-    };
+    let hessian_tol = opts.tol.at_least(HESSIAN_TOL);
     let (mut cur, mut j) = start;
     let mut iterations = 0;
     // Step length that worked last time (grown after a success): far from the optimum

@@ -261,11 +261,11 @@ fn levenberg_marquardt(
     // only, the Jacobian kept) at the solve tolerance and the next one at the
     // verification tolerance: that last evaluation is the re-simulation that certifies
     // the solution, and convergence is judged on it alone.
-    let at_least = |t: f64| Tolerance {
-        rtol: opts.tol.rtol.max(t),
-        atol: opts.tol.atol.max(t),
-    };
-    let (loosest, looser, loose) = (at_least(1e-6), at_least(1e-7), at_least(1e-9));
+    let (loosest, looser, loose) = (
+        opts.tol.at_least(1e-6),
+        opts.tol.at_least(1e-7),
+        opts.tol.at_least(1e-9),
+    );
     let verify_tol = verification_tol(opts.tol);
     #[derive(Clone, Copy, PartialEq, PartialOrd)]
     enum Level {
