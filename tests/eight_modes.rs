@@ -8,9 +8,10 @@
 //! where the mode has no solution is found only as far as the lateral repair reaches
 //! (`REPAIR_PASSES` steps). At l = 0.5 this leaves two mirror corners of the default
 //! grid (bottom-left and top-right, 41 targets each, within 12 columns and 8 rows of the
-//! corner) where the multi-start finds a faster control: at 25 of them the other kind
-//! ((3.1)(2) with the region's α, β = 0 at the bottom left) by 14.5–31.3 %, at 16 the
-//! region's kind with the other β by 0.6–4.2 %. Misses within [`EDGE_ROWS`] grid steps of
+//! corner) where the multi-start finds a faster control: at 31 of them a mode of the
+//! other kind ((3.1)(2) with the region's α at the bottom left) by 3.8–31.3 %, which the
+//! sweep does not carry there (`not_propagated`); at 10 a mode of the region's kind by
+//! 0.6–4.1 %, of which the sweep has a slower solution. Misses within [`EDGE_ROWS`] grid steps of
 //! the box's edge are printed, not asserted; 9 per corner lie deeper (rows 3–5), so a
 //! sample that hits them fails (see the README's Limitations). The ignored test
 //! `corner_misses_mirror_each_other` measures both corners (10 min on 2 cores).
@@ -26,10 +27,21 @@ use regionmap::modes::{Mode, OneSwitch, SwitchTimes};
 use regionmap::pipeline::{Problem, Silent};
 use regionmap::three_switch::{Seed, SolverOptions, solve_from_seeds};
 
-/// Every seed of the multi-start for `mode` at `e`.
-fn seeds(arm: &Arm, b: &Boundary, e: &Endpoints, mode: Mode) -> Vec<Seed> {
+/// Where a seed of the multi-start comes from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Source {
+    /// The closed form of section 2 (frozen mass matrix).
+    ClosedForm,
+    /// A point of a branch of Φ0, as a degenerate three-switch control.
+    Boundary,
+    /// The coarse grid of switching times.
+    Grid,
+}
+
+/// Every seed of the multi-start for `mode` at `e`, with where it comes from.
+fn seeds(arm: &Arm, b: &Boundary, e: &Endpoints, mode: Mode) -> Vec<(Source, Seed)> {
     let closed = linear::frozen_guess(arm, e, mode);
-    let mut out = vec![Seed::guess(e.target, closed)];
+    let mut out = vec![(Source::ClosedForm, Seed::guess(e.target, closed))];
     for br in &b.branches {
         let mut near: Vec<_> = br.points.iter().skip(1).collect();
         let d = |p: [f64; 2]| (p[0] - e.target[0]).powi(2) + (p[1] - e.target[1]).powi(2);
@@ -41,15 +53,13 @@ fn seeds(arm: &Arm, b: &Boundary, e: &Endpoints, mode: Mode) -> Vec<Seed> {
                 OneSwitch::M2 => [[tau, t1, t], [tau, 0.0, t1]],
             };
             for [a, b, c] in variants {
-                out.push(Seed::guess(
-                    p.phi,
-                    SwitchTimes {
-                        t1: a,
-                        t2: b,
-                        t3: c,
-                        t_final: t,
-                    },
-                ));
+                let times = SwitchTimes {
+                    t1: a,
+                    t2: b,
+                    t3: c,
+                    t_final: t,
+                };
+                out.push((Source::Boundary, Seed::guess(p.phi, times)));
             }
         }
     }
@@ -76,7 +86,7 @@ fn seeds(arm: &Arm, b: &Boundary, e: &Endpoints, mode: Mode) -> Vec<Seed> {
                         t_final: t,
                     },
                 };
-                out.push(Seed::guess(e.target, times));
+                out.push((Source::Grid, Seed::guess(e.target, times)));
             }
         }
     }
@@ -85,6 +95,11 @@ fn seeds(arm: &Arm, b: &Boundary, e: &Endpoints, mode: Mode) -> Vec<Seed> {
 
 /// The fastest verified solution over all modes and seeds: (T, mode).
 fn exhaustive(arm: &Arm, b: &Boundary, e: &Endpoints) -> Option<(f64, Mode)> {
+    exhaustive_from(arm, b, e).map(|(t, mode, _)| (t, mode))
+}
+
+/// [`exhaustive`], and the source of the first seed that reached that T.
+fn exhaustive_from(arm: &Arm, b: &Boundary, e: &Endpoints) -> Option<(f64, Mode, Source)> {
     let opts = SolverOptions {
         continuation: false,
         multistart: false,
@@ -93,11 +108,13 @@ fn exhaustive(arm: &Arm, b: &Boundary, e: &Endpoints) -> Option<(f64, Mode)> {
     Mode::all()
         .into_iter()
         .flat_map(|mode| {
-            seeds(arm, b, e, mode).into_iter().filter_map(move |s| {
-                solve_from_seeds(arm, e, mode, &[s], &opts)
-                    .ok()
-                    .map(|x| (x.times.t_final, mode))
-            })
+            seeds(arm, b, e, mode)
+                .into_iter()
+                .filter_map(move |(src, s)| {
+                    solve_from_seeds(arm, e, mode, &[s], &opts)
+                        .ok()
+                        .map(|x| (x.times.t_final, mode, src))
+                })
         })
         .min_by(|a, b| a.0.total_cmp(&b.0))
 }
@@ -193,15 +210,19 @@ fn the_answer_is_the_fastest_of_all_eight_modes_at_l_0_5() {
     );
 }
 
+/// A corner miss: the relative gap, and why the sweep missed it.
+type Miss = (f64, String);
+
 /// Grid steps from a corner, along each edge, of the windows the corner test searches.
 const CORNER: (usize, usize) = (16, 10);
 
 /// The misses in the bottom-left and top-right corners of the l = 0.5 map: where the
 /// exhaustive multi-start beats the sweep by more than 1e-9 relative. Both the sweep and
 /// the multi-start are centrally symmetric (the start is (0, 0)), so the misses must be:
-/// each corner's set is the other's mirror, with the same relative gaps. Prints each
-/// corner's map of misses and their count. `cargo test --release --test eight_modes --
-/// --ignored --nocapture`.
+/// each corner's set is the other's mirror, with the same relative gaps. Prints the
+/// bottom-left corner's misses (the multi-start's mode, the kind of seed that found it,
+/// what the sweep has in that mode), its map and the count. `cargo test --release --test
+/// eight_modes -- --ignored --nocapture`.
 #[test]
 #[ignore = "a measurement: 320 exhaustive multi-starts, about 10 min on 2 cores"]
 fn corner_misses_mirror_each_other() {
@@ -212,15 +233,45 @@ fn corner_misses_mirror_each_other() {
     let window: Vec<(usize, usize)> = (0..CORNER.1)
         .flat_map(|j| (0..CORNER.0).map(move |i| (i, j)))
         .collect();
-    let gap = |k: usize| -> Option<f64> {
+    // A miss: the relative gap, and why the sweep missed it (printed for the bottom left).
+    let miss = |k: usize| -> Option<Miss> {
         let p = &pts[k];
         let t = p.t_three_switch().filter(|&t| t > 0.0)?;
-        let (t_or, _) = exhaustive(&arm, &ms.map.boundary, &Endpoints::from_origin(p.phi))?;
-        (t > t_or * (1.0 + 1e-9)).then_some(t / t_or - 1.0)
+        let e = Endpoints::from_origin(p.phi);
+        let (t_or, mode, src) = exhaustive_from(&arm, &ms.map.boundary, &e)?;
+        if t <= t_or * (1.0 + 1e-9) {
+            return None;
+        }
+        let a = p.answer.as_ref().expect("solved");
+        let had = match a
+            .candidates
+            .iter()
+            .find(|c| c.mode == mode)
+            .map(|c| &c.outcome)
+        {
+            Some(Ok(s)) => format!("a slower solution, T = {:.4}", s.times.t_final),
+            Some(Err(err)) => err.status().to_string(),
+            None => "not tried".into(),
+        };
+        let why = format!(
+            "{}: T = {t:.4} ({}); multi-start T = {t_or:.4} ({mode}, from a {src:?} seed); the sweep's {mode}: {had}",
+            a.region,
+            a.best().expect("solved").mode
+        );
+        Some((t / t_or - 1.0, why))
     };
-    let gaps: Vec<(Option<f64>, Option<f64>)> = window
+    let misses: Vec<(Option<Miss>, Option<Miss>)> = window
         .par_iter()
-        .map(|&(i, j)| (gap(j * n + i), gap((n - 1 - j) * n + (n - 1 - i))))
+        .map(|&(i, j)| (miss(j * n + i), miss((n - 1 - j) * n + (n - 1 - i))))
+        .collect();
+    for (&(i, j), (bl, _)) in window.iter().zip(&misses) {
+        if let Some((_, why)) = bl {
+            println!("({i}, {j}) {why}");
+        }
+    }
+    let gaps: Vec<(Option<f64>, Option<f64>)> = misses
+        .iter()
+        .map(|(a, b)| (a.as_ref().map(|m| m.0), b.as_ref().map(|m| m.0)))
         .collect();
     let mut count = 0;
     for row in (0..CORNER.1).rev() {
