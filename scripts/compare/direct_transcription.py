@@ -13,14 +13,19 @@ regionmap's either), regionmap's three-switch answer, and regionmap's optimum (a
 which shows whether a better optimum lies next to it), the states of all four a straight
 line from start to target; and regionmap's optimum once more with the states its
 controls give on the mesh ("ours+x"). The best of them is compared with
-regionmap's T_opt; switchings are counted as sign changes of the saturated controls
-(a passage through a singular arc from one sign to the other counts as one, on both
-sides), and singular arcs (stretches off the bounds) are compared by drive and ends.
+regionmap's T_opt; switchings are counted by one rule on both sides, as sign changes of
+the torque read as + above half its bound, − below minus half, skipped in between (so a
+passage through a singular arc from one sign to the other counts as one, and a singular
+torque that swings past half the bound counts its swings, on both sides); singular arcs
+(stretches off the bounds) are compared by drive and ends. `--save` keeps every raw
+result, and `--load` reports from them again (e.g. after a change of these rules).
 """
 import argparse
+import gzip
 import json
 import math
 import multiprocessing
+import os
 import statistics
 import subprocess
 import sys
@@ -194,12 +199,29 @@ TARGETS = [(1.0, 2.0), (2.0, 1.0), (-1.0, 2.0), (3.0, -1.0), (0.5, 3.0), (2.0, 4
 
 
 def counts_of(opt):
-    """Sign changes of each drive (a passage through a singular arc counts as one)."""
+    """Sign changes of each drive (a passage through a singular arc counts as one): where
+    the JSON has no `control` table."""
     sw = [len(opt["M1_switches"]), len(opt["M2_switches"])]
     for arc in opt.get("singular_arcs", []):
         if arc["sign_before"] != arc["sign_after"]:
             sw[arc["drive"] - 1] += 1
     return sw
+
+
+def counts_like_dt(opt, lims):
+    """Sign changes of each drive read off our control exactly as off DT's torques: a torque
+    above half its bound is +, below minus half is −, in between it is skipped (so a
+    singular arc whose torque swings past ±half the bound counts its swings)."""
+    out = []
+    for d, lim in ((1, lims[0]), (2, lims[1])):
+        arcs = sorted((a for a in opt["control"] if a["drive"] == d), key=lambda a: a["from"])
+        vals = []
+        for a in arcs:
+            vals += [a["torque"]] if a["kind"] == "bang" else [v for _, v in a["samples"]]
+        signs = [1 if v > 0.5 * lim else -1 if v < -0.5 * lim else 0 for v in vals]
+        signs = [x for x in signs if x != 0]
+        out.append(sum(1 for a, b in zip(signs, signs[1:]) if a != b))
+    return out
 
 
 def shortest_arc(opt):
@@ -238,7 +260,8 @@ def report(rows, tol):
             print(f"{row['l']:>4} {str(row['target']):>22} | failed")
             continue
         dt = min(ok, key=lambda x: x["T"])
-        sw = counts_of(opt)
+        # Counted by DT's rule where our control is known (JSON `control`), else by passages.
+        sw = counts_like_dt(opt, (M1MAX, 1.0)) if opt.get("control") else counts_of(opt)
         diff = opt["T"] - dt["T"]
         worst = max(worst, diff)
         if diff > tol:
@@ -293,7 +316,18 @@ def main():
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--tol", type=float, default=1e-4)
+    ap.add_argument("--save", help="write every target's raw results (ours and each DT run) as "
+                                   "JSON (gzipped if the name ends in .gz)")
+    ap.add_argument("--load", help="report from a --save file instead of running anything")
     a = ap.parse_args()
+    if a.load:
+        with (gzip.open if a.load.endswith(".gz") else open)(a.load, "rt") as f:
+            rows = json.load(f)
+        for row in rows:  # JSON has lists where the run had tuples
+            row["target"] = tuple(row["target"])
+            for run in filter(None, row["runs"].values()):
+                run["singular"] = [tuple(x) for x in run["singular"]]
+        return report(rows, a.tol)
     cases = cases_of(a.random, a.targets, a.seed)
     if not cases:
         cases = [(l, tg) for l in a.l for tg in TARGETS]
@@ -304,6 +338,10 @@ def main():
         jobs.append((l, tg, a.intervals, r, secs))
     with multiprocessing.Pool(a.jobs) as pool:
         rows = pool.map(compare, jobs, chunksize=1)
+    if a.save:
+        with (gzip.open if a.save.endswith(".gz") else open)(a.save + ".tmp", "wt") as f:
+            json.dump(rows, f)
+        os.replace(a.save + ".tmp", a.save)
     return report(rows, a.tol)
 
 
