@@ -36,6 +36,20 @@ import casadi as ca
 from targets import cases as cases_of
 
 I1, I2, M1MAX = 1.0 / 3.0, 1.0 / 3.0, 2.0
+LIMS = (M1MAX, 1.0)  # torque bounds of M1, M2
+
+
+def sign_changes(torques, lim):
+    """Switchings of one drive, the one rule for DT's torques and ours: + above half the
+    bound, − below minus half, in between skipped; the count of sign changes."""
+    signs = [1 if v > 0.5 * lim else -1 if v < -0.5 * lim else 0 for v in torques]
+    signs = [x for x in signs if x != 0]
+    return sum(1 for a, b in zip(signs, signs[1:]) if a != b)
+
+
+def open_text(path, mode, name=None):
+    """`path` opened as text, through gzip if `name` (default: `path`) ends in .gz."""
+    return (gzip.open if (name or path).endswith(".gz") else open)(path, mode)
 J1 = I1 + 1.0
 
 
@@ -90,7 +104,7 @@ def three_switch_guess(r, n):
 def relay_guess(opt, n):
     """regionmap's optimum sampled on the grid (singular arcs at their mean torque)."""
     t = opt["T"]
-    lims = (M1MAX, 1.0)
+    lims = LIMS
 
     def torque(d, tk):
         sw = opt[f"M{d + 1}_switches"]
@@ -168,10 +182,8 @@ def transcribe(l, target, n, guess, states=None):
     u = sol.value(U)
     t_opt = float(sol.value(T))
     counts, singular = [], []
-    for drive, (row, lim) in enumerate(zip(u, (M1MAX, 1.0))):
-        signs = [1 if v > 0.5 * lim else -1 if v < -0.5 * lim else 0 for v in row]
-        signs = [s for s in signs if s != 0]
-        counts.append(sum(1 for a, b in zip(signs, signs[1:]) if a != b))
+    for drive, (row, lim) in enumerate(zip(u, LIMS)):
+        counts.append(sign_changes(row, lim))
         # A stretch of at least 5 intervals off the bounds: a singular arc, not a switch.
         run = 0
         for k, v in enumerate(list(row) + [lim]):
@@ -208,19 +220,17 @@ def counts_of(opt):
     return sw
 
 
-def counts_like_dt(opt, lims):
-    """Sign changes of each drive read off our control exactly as off DT's torques: a torque
-    above half its bound is +, below minus half is −, in between it is skipped (so a
-    singular arc whose torque swings past ±half the bound counts its swings)."""
+def counts_like_dt(opt):
+    """Sign changes of each drive read off our control (JSON `control`: bang torques and
+    singular samples, in time order) by DT's rule, [`sign_changes`] (so a singular arc
+    whose torque swings past ±half the bound counts its swings)."""
     out = []
-    for d, lim in ((1, lims[0]), (2, lims[1])):
+    for d, lim in zip((1, 2), LIMS):
         arcs = sorted((a for a in opt["control"] if a["drive"] == d), key=lambda a: a["from"])
         vals = []
         for a in arcs:
             vals += [a["torque"]] if a["kind"] == "bang" else [v for _, v in a["samples"]]
-        signs = [1 if v > 0.5 * lim else -1 if v < -0.5 * lim else 0 for v in vals]
-        signs = [x for x in signs if x != 0]
-        out.append(sum(1 for a, b in zip(signs, signs[1:]) if a != b))
+        out.append(sign_changes(vals, lim))
     return out
 
 
@@ -261,7 +271,7 @@ def report(rows, tol):
             continue
         dt = min(ok, key=lambda x: x["T"])
         # Counted by DT's rule where our control is known (JSON `control`), else by passages.
-        sw = counts_like_dt(opt, (M1MAX, 1.0)) if opt.get("control") else counts_of(opt)
+        sw = counts_like_dt(opt) if opt.get("control") else counts_of(opt)
         diff = opt["T"] - dt["T"]
         worst = max(worst, diff)
         if diff > tol:
@@ -321,7 +331,7 @@ def main():
     ap.add_argument("--load", help="report from a --save file instead of running anything")
     a = ap.parse_args()
     if a.load:
-        with (gzip.open if a.load.endswith(".gz") else open)(a.load, "rt") as f:
+        with open_text(a.load, "rt") as f:
             rows = json.load(f)
         for row in rows:  # JSON has lists where the run had tuples
             row["target"] = tuple(row["target"])
@@ -339,7 +349,7 @@ def main():
     with multiprocessing.Pool(a.jobs) as pool:
         rows = pool.map(compare, jobs, chunksize=1)
     if a.save:
-        with (gzip.open if a.save.endswith(".gz") else open)(a.save + ".tmp", "wt") as f:
+        with open_text(a.save + ".tmp", "wt", name=a.save) as f:
             json.dump(rows, f)
         os.replace(a.save + ".tmp", a.save)
     return report(rows, a.tol)
