@@ -27,7 +27,7 @@ use crate::optimal::{Analysis, OptimumOptions, Starts};
 pub use crate::progress::{Phase, Progress, Silent};
 use crate::region::{MapError, RegionMap};
 use crate::sweep::{self, Lattice, Node, Replay, Sweep, SweepOptions};
-use crate::three_switch::strategy::{self, Context};
+use crate::three_switch::strategy::Context;
 use crate::three_switch::{Answer, SolverOptions};
 
 /// Options of a problem, validated when the problem is built.
@@ -117,6 +117,17 @@ pub enum ProblemError {
     /// The target lies outside the traced box (cannot happen for finite targets).
     #[error("target ({}, {}) is outside the traced box", target[0], target[1])]
     Unclassified {
+        /// The target.
+        target: [f64; 2],
+    },
+    /// The target's sheet chain kept reaching beyond the traced box (after
+    /// [`MAX_WIDENINGS`] widenings; only for a target outside the problem's box).
+    #[error(
+        "target ({}, {}): its sheet chain reaches beyond every box traced for it",
+        target[0],
+        target[1]
+    )]
+    ChainTooWide {
         /// The target.
         target: [f64; 2],
     },
@@ -276,6 +287,10 @@ pub struct Problem {
     start: [f64; 2],
     options: Options,
 }
+
+/// Times `solve` widens its local map for a target's sheet chain before it gives up (a
+/// target in the problem's box falls back to the problem's map instead).
+pub const MAX_WIDENINGS: usize = 6;
 
 /// The answer for one target.
 #[derive(Debug, Clone, PartialEq)]
@@ -501,7 +516,7 @@ impl Problem {
     /// Half-width of the smallest box around the start that holds every node the replay
     /// of `target` looks at: within `REPAIR_PASSES + 1` grid steps of the target (its
     /// anchor and the window of the repair passes), no farther from the start, each with
-    /// its boundary seeds within [`strategy::seed_box`] of the start. `None` where that
+    /// its boundary seeds within [`crate::three_switch::strategy::seed_box`] of the start. `None` where that
     /// box is not smaller than the problem's: `solve` then uses the problem's map.
     ///
     /// ```
@@ -512,20 +527,25 @@ impl Problem {
     /// assert_eq!(p.local_extent([6.0, -6.0]), None);
     /// ```
     pub fn local_extent(&self, target: [f64; 2]) -> Option<f64> {
-        let s = self.start;
-        let reach = (target[0] - s[0]).abs().max((target[1] - s[1]).abs());
-        let halo = (sweep::REPAIR_PASSES + 1) as f64 * self.lattice().spacing();
-        let r = strategy::seed_reach(reach + halo);
+        let r = self.lattice().local_reach(target);
         (!self.in_box(target) || r < self.options.extent).then_some(r)
     }
 
-    /// Φ0(l) over [`Problem::local_extent`]'s box: `None` where the problem's map is
-    /// used; else the local boundary and the half-width of the box it must not come back
-    /// into (none for a target outside the problem's box).
-    fn local_boundary(&self, target: [f64; 2]) -> Option<(Boundary, Option<f64>)> {
-        let r = self.local_extent(target)?;
+    /// Φ0(l) over the box of half-width `r` around the start, for `target`'s replay:
+    /// grown where a branch of it may come back into its box (at 31 of the 100 random
+    /// comparison targets at `l = 0.5`) until none does, if `target` is in the problem's
+    /// box (else the lattice is unbounded and nothing needs it).
+    fn local_map(&self, r: f64, target: [f64; 2]) -> Result<RegionMap, ProblemError> {
         let b = boundary::trace(&self.arm, self.start, &self.trace_options(r));
-        Some((b, self.in_box(target).then_some(self.options.extent)))
+        if self.in_box(target) {
+            let outer = self.options.extent;
+            // The detector before the replay: where a branch comes back, the local
+            // branches go on to a box that holds the loop (not traced twice).
+            let closed = boundary::close(&self.arm, b, outer, &self.trace_options(outer));
+            Ok(RegionMap::new(closed)?)
+        } else {
+            Ok(RegionMap::new(b)?)
+        }
     }
 
     fn in_box(&self, target: [f64; 2]) -> bool {
@@ -534,29 +554,39 @@ impl Problem {
     }
 
     /// The answer for `target` by replaying the sweep, and (with `optimal`) the analysis
-    /// along its chain of parents: on the local map, grown where a branch of it may come
-    /// back into its box (at 31 of the 100 random comparison targets at `l = 0.5`) until
-    /// none does, or on the problem's map.
+    /// along its chain of parents: on a local map ([`Problem::local_extent`]), widened as
+    /// far as the target's sheet chain reaches (see [`crate::sweep::sheet`]), or on the
+    /// problem's map where the box would not be smaller.
     fn replayed(&self, target: [f64; 2], optimal: bool) -> Result<TargetAnswer, ProblemError> {
         target_in_range(self.start, target)?;
-        match self.local_boundary(target) {
-            None => self.replay_on(&self.region_map()?, target, optimal),
-            // The detector before the replay: where a branch comes back, the local
-            // branches go on to a box that holds the loop (not traced twice).
-            Some((b, Some(outer))) => {
-                let closed = boundary::close(&self.arm, b, outer, &self.trace_options(outer));
-                self.replay_on(&RegionMap::new(closed)?, target, optimal)
-            }
-            Some((b, None)) => self.replay_on(&RegionMap::new(b)?, target, optimal),
+        let mut r = self.local_extent(target);
+        for _ in 0..MAX_WIDENINGS {
+            let Some(rr) = r else { break };
+            let map = self.local_map(rr, target)?;
+            let (t, wider) = self.replay_on(&map, target, optimal, Some(rr))?;
+            let Some(need) = wider else { return Ok(t) };
+            // In the problem's box (where a chain stays inside the local box, see
+            // `sheet::link`), the problem's map; outside, a box with a margin.
+            let margin = (sweep::REPAIR_PASSES + 1) as f64 * self.lattice().spacing();
+            r = (!self.in_box(target)).then_some(need + margin);
+        }
+        match r {
+            None => Ok(self
+                .replay_on(&self.region_map()?, target, optimal, None)?
+                .0),
+            Some(_) => Err(ProblemError::ChainTooWide { target }),
         }
     }
 
+    /// The replay on `map` (traced over the box of half-width `limit`, where it is a
+    /// local map); with the half-width of a wider box where a sheet chain needs one.
     fn replay_on(
         &self,
         map: &RegionMap,
         target: [f64; 2],
         optimal: bool,
-    ) -> Result<TargetAnswer, ProblemError> {
+        limit: Option<f64>,
+    ) -> Result<(TargetAnswer, Option<f64>), ProblemError> {
         let lattice = self.lattice();
         let opts = self.solver_options();
         let ctx = Context {
@@ -566,6 +596,9 @@ impl Problem {
             opts: &opts,
         };
         let mut replay = Replay::new(lattice, map, ctx, sweep::ON_TOL, self.in_box(target));
+        if let Some(lim) = limit {
+            replay = replay.with_limit(lim);
+        }
         let region = map
             .classify(target, sweep::ON_TOL)
             .ok_or(ProblemError::Unclassified { target })?;
@@ -606,7 +639,7 @@ impl Problem {
         };
         let mut answer = answer;
         answer.forget_linearizations();
-        Ok(TargetAnswer {
+        let t = TargetAnswer {
             endpoints: Endpoints {
                 start: self.start,
                 target,
@@ -614,7 +647,8 @@ impl Problem {
             answer,
             analysis,
             chain: chain.len() + 1,
-        })
+        };
+        Ok((t, replay.needs_wider_map()))
     }
 
     /// The analysis of `target` as the optimal sweep makes it: of its answer, from its

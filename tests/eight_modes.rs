@@ -4,17 +4,19 @@
 //! one-switch controls at the nearest points of every branch of Φ0 written as degenerate
 //! three-switch controls, and a coarse grid of switching times).
 //!
-//! Known limit: a solution sheet that the chains of parents reach only through targets
-//! where the mode has no solution is found only as far as the lateral repair reaches
-//! (`REPAIR_PASSES` steps). At l = 0.5 this leaves two mirror corners of the default
-//! grid (bottom-left and top-right, 41 targets each, within 12 columns and 8 rows of the
-//! corner) where the multi-start finds a faster control: at 31 of them a mode of the
-//! other kind ((3.1)(2) with the region's α at the bottom left) by 3.8–31.3 %, which the
-//! sweep does not carry there (`not_propagated`); at 10 a mode of the region's kind by
-//! 0.6–4.1 %, of which the sweep has a slower solution. Misses within [`EDGE_ROWS`] grid steps of
-//! the box's edge are printed, not asserted; 9 per corner lie deeper (rows 3–5), so a
-//! sample that hits them fails (see the README's Limitations). The ignored test
-//! `corner_misses_mirror_each_other` measures both corners (10 min on 2 cores).
+//! Known limit: a solution sheet that neither the chains of parents, the lateral repair
+//! (`REPAIR_PASSES` steps) nor the sheet chains toward Φ0 (`sweep::sheet`) reach is
+//! missed. At l = 0.5 this leaves two mirror corners of the default grid (bottom-left and
+//! top-right, 16 targets each, within 6 columns and 8 rows of the corner) where the
+//! multi-start finds a faster control, by 0.6–4.2 %: at 6 of them a mode of the other
+//! kind ((3.1)(2) with the region's α at the bottom left) that the sweep does not carry
+//! there (`not_propagated`); at 10 a mode of the region's kind, of which the sweep has a
+//! slower solution (before the sheet chains: 41 per corner, up to 31.3 %). Misses within
+//! [`EDGE_ROWS`] grid steps of the box's edge are printed, not asserted; 4 per corner lie
+//! deeper (columns 3–4, rows 3–5), so a sample that hits them fails (see the README's
+//! Limitations).
+//! The ignored test `corner_misses_mirror_each_other` measures both corners (14 min on
+//! 2 cores).
 
 mod common;
 
@@ -224,7 +226,7 @@ const CORNER: (usize, usize) = (16, 10);
 /// what the sweep has in that mode), its map and the count. `cargo test --release --test
 /// eight_modes -- --ignored --nocapture`.
 #[test]
-#[ignore = "a measurement: 320 exhaustive multi-starts, about 10 min on 2 cores"]
+#[ignore = "a measurement: 320 exhaustive multi-starts, about 14 min on 2 cores"]
 fn corner_misses_mirror_each_other() {
     let arm = Arm::paper().with_l(0.5).unwrap();
     let problem = Problem::builder().arm(arm).build().unwrap();

@@ -115,6 +115,43 @@ fn solve_equals_the_sweep_at_grid_points() {
     }
 }
 
+/// Where a sheet chain (a mode of the other kind carried toward Φ0) gave the sweep's
+/// answer, `solve` follows the same chain: equal answers at every such node, on the
+/// problem's map (the corners at l = 0.5) and on local maps (l = 0.6 over a box of
+/// half-width 8, where most such nodes lie inside).
+#[test]
+fn solve_equals_the_sweep_where_a_sheet_chain_gave_the_answer() {
+    for (l, grid, extent, least_local) in [(0.5, 21, std::f64::consts::TAU, 0), (0.6, 61, 8.0, 20)]
+    {
+        let arm = Arm::paper().with_l(l).unwrap();
+        let problem = Problem::builder()
+            .arm(arm)
+            .grid(grid)
+            .extent(extent)
+            .build()
+            .unwrap();
+        let ms = problem.sweep(&Silent).unwrap();
+        let sw = &ms.sweep;
+        assert!(
+            !sw.from_sheets.is_empty(),
+            "l {l}: no answer from a sheet chain"
+        );
+        let mut local = 0;
+        for &k in &sw.from_sheets {
+            let p = &sw.points[k];
+            local += usize::from(problem.local_extent(p.phi).is_some());
+            let t = problem.solve(p.phi).unwrap();
+            assert_eq!(
+                Some(&t.answer),
+                p.answer.as_ref(),
+                "l {l}, point {k} at {:?}",
+                p.phi
+            );
+        }
+        assert!(local >= least_local, "l {l}: {local} on local maps");
+    }
+}
+
 /// Where a branch of the local boundary comes back into its box, `solve` continues the
 /// branches to a larger box until none does: its answers there equal the sweep's (over
 /// the whole map) at grid nodes whose local boxes have such a branch.

@@ -61,6 +61,23 @@ impl Lattice {
         self.n as i64 - 1
     }
 
+    /// Half-width of the box around the start that `solve` traces Φ0 over for `target`
+    /// (the window of the repair passes and its boundary seeds, see
+    /// `Problem::local_extent`): [`crate::three_switch::strategy::seed_reach`] of the
+    /// target's Chebyshev distance from the start plus `REPAIR_PASSES + 1` steps.
+    pub fn local_reach(&self, target: [f64; 2]) -> f64 {
+        let s = self.start;
+        let reach = (target[0] - s[0]).abs().max((target[1] - s[1]).abs());
+        let halo = (super::REPAIR_PASSES + 1) as f64 * self.spacing();
+        crate::three_switch::strategy::seed_reach(reach + halo)
+    }
+
+    /// Whether `solve` uses the whole map for `node`: its local box
+    /// ([`Self::local_reach`]) is not smaller than the grid's box.
+    pub fn uses_whole_map(&self, node: Node) -> bool {
+        self.local_reach(self.target(node)) >= self.extent
+    }
+
     /// The spacing `2E / d` of neighbouring nodes.
     pub fn spacing(&self) -> f64 {
         2.0 * self.extent / self.d() as f64

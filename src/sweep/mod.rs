@@ -4,13 +4,16 @@
 //! Each node is solved by [`crate::three_switch::strategy::solve_target`] from its parent in
 //! the continuation tree of [`Lattice`] (the inward neighbour nearest to the ray from the
 //! start), and is
-//! scheduled as soon as its parent is done. A node reads nothing but its parent, so the
+//! scheduled as soon as its parent is done; then the lateral repair passes, and the
+//! [`sheet`] chains that carry the other kind toward Φ0. A node reads nothing but its
+//! parent (and, in the repair and its sheet chain, a bounded set of neighbours), so the
 //! result does not depend on the number of threads, and one target can be solved exactly
-//! as the sweep solves it by walking its chain of parents (what `solve` does).
+//! as the sweep solves it by walking its chains (what `solve` does, [`Replay`]).
 
 pub mod lattice;
 mod optimum;
 pub mod replay;
+pub mod sheet;
 
 use std::sync::OnceLock;
 
@@ -104,6 +107,9 @@ pub struct Sweep {
     /// whose answer the repair changed, by index: the optimal sweep's continuation runs
     /// on tree values.
     pub tree_values: std::collections::BTreeMap<usize, Answer>,
+    /// The points (by index) whose final answer took a solution of a sheet chain
+    /// ([`sheet`]): a mode of the other kind carried toward Φ0.
+    pub from_sheets: std::collections::BTreeSet<usize>,
 }
 
 impl Sweep {
@@ -378,6 +384,7 @@ pub fn sweep(map: &RegionMap, opts: &SweepOptions, progress: &dyn Progress) -> S
     progress.phase(Phase::Sweep, Some(n2 as u64));
     let mut answers = solve_forest(&ctx, &targets, &regions, &parents, &|| progress.tick());
     progress.done();
+    let sheets = sheet::values(&ctx, &lattice, &regions, &answers);
     let mut dirty = vec![true; n2];
     let mut tree_values = std::collections::BTreeMap::new();
     for _ in 0..REPAIR_PASSES {
@@ -396,6 +403,16 @@ pub fn sweep(map: &RegionMap, opts: &SweepOptions, progress: &dyn Progress) -> S
             }
         }
     }
+    let mut from_sheets = std::collections::BTreeSet::new();
+    for (k, v) in sheets.iter().enumerate() {
+        let Some(v) = v else { continue };
+        let Some(a) = answers[k].as_ref().and_then(|a| sheet::offered(a, v)) else {
+            continue;
+        };
+        let old = answers[k].replace(a).expect("only answers are offered to");
+        tree_values.entry(k).or_insert(old);
+        from_sheets.insert(k);
+    }
     for a in answers.iter_mut().flatten().chain(tree_values.values_mut()) {
         a.forget_linearizations();
     }
@@ -413,6 +430,7 @@ pub fn sweep(map: &RegionMap, opts: &SweepOptions, progress: &dyn Progress) -> S
         lattice,
         points,
         tree_values,
+        from_sheets,
     }
 }
 

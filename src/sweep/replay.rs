@@ -10,6 +10,7 @@ use std::collections::{BTreeSet, HashMap};
 
 use rayon::prelude::*;
 
+use super::sheet::{self, Toward};
 use super::{
     Lattice, Node, REPAIR_PASSES, Search, over_tree, over_tree_then, repair_at, tree_search,
     tree_value,
@@ -32,6 +33,10 @@ pub struct Replay<'a> {
     finals: HashMap<Node, Option<Answer>>,
     trees: HashMap<Node, Option<Answer>>,
     analyses: HashMap<Node, Option<Search>>,
+    towards: HashMap<Node, Option<Toward>>,
+    sheets: HashMap<Node, Option<sheet::Value>>,
+    limit: Option<f64>,
+    needed: f64,
 }
 
 impl<'a> Replay<'a> {
@@ -55,7 +60,27 @@ impl<'a> Replay<'a> {
             finals: HashMap::new(),
             trees: HashMap::new(),
             analyses: HashMap::new(),
+            towards: HashMap::new(),
+            sheets: HashMap::new(),
+            limit: None,
+            needed: 0.0,
         }
+    }
+
+    /// Declares `map` traced over the box of half-width `limit` only (a local map): a
+    /// sheet chain that needs branch points beyond it is noted ([`Self::needs_wider_map`]).
+    pub fn with_limit(mut self, limit: f64) -> Self {
+        self.limit = Some(limit);
+        self
+    }
+
+    /// Where a sheet chain met a node whose seed box exceeds the local map's box: the
+    /// half-width of the box that holds every seed box met. The answers are then to be
+    /// replayed on a map traced over it.
+    pub fn needs_wider_map(&self) -> Option<f64> {
+        self.limit
+            .filter(|&lim| self.needed > lim)
+            .map(|_| self.needed)
     }
 
     /// The region of a node (`None`: not a node of the grid), classified once.
@@ -211,7 +236,13 @@ impl<'a> Replay<'a> {
             self.trees.entry(*n).or_insert(a);
         }
         for n in todo {
-            let a = finals.get(&n).cloned().flatten();
+            let mut a = finals.get(&n).cloned().flatten();
+            if a.is_some()
+                && let Some(v) = self.sheet_value(n)
+                && let Some(o) = a.as_ref().and_then(|own| sheet::offered(own, &v))
+            {
+                a = Some(o);
+            }
             self.finals.insert(n, a);
         }
     }
@@ -250,11 +281,119 @@ impl<'a> Replay<'a> {
 
     /// A node's tree value: its answer solved from its parent's, before the repair.
     pub fn tree_value(&mut self, n: Node) -> Option<Answer> {
-        if !self.trees.contains_key(&n) {
-            self.finals.remove(&n);
-            self.prepare(&[n]);
-        }
+        self.ensure_trees(&[n]);
         self.trees.get(&n).cloned().flatten()
+    }
+
+    /// The tree values of `nodes` (and of their chains), without the repair.
+    fn ensure_trees(&mut self, nodes: &[Node]) {
+        let missing: Vec<Node> = nodes
+            .iter()
+            .copied()
+            .filter(|n| !self.trees.contains_key(n))
+            .collect();
+        if missing.is_empty() {
+            return;
+        }
+        let (order, parents) = self.forest(&missing);
+        let regions: Vec<Option<Region>> = order.iter().map(|&c| self.region(c)).collect();
+        let (lattice, ctx) = (self.lattice, &self.ctx);
+        let targets: Vec<[f64; 2]> = order.iter().map(|&c| lattice.target(c)).collect();
+        let tree = over_tree(
+            &parents,
+            |k, parent: Option<&Option<Answer>>| {
+                tree_value(ctx, &targets, &regions, &parents, k, parent)
+            },
+            &|| {},
+        );
+        for (n, a) in order.iter().zip(tree) {
+            self.trees.entry(*n).or_insert(a);
+        }
+    }
+
+    /// The nearest bounding branch point of a node (see [`sheet::toward`]), noting a seed
+    /// box beyond the map's.
+    fn toward(&mut self, n: Node) -> Option<Toward> {
+        if let Some(t) = self.towards.get(&n) {
+            return *t;
+        }
+        let region = self.region(n);
+        let target = self.lattice.target(n);
+        if region.is_some() {
+            let reach = strategy::seed_box(self.lattice.start, target);
+            self.needed = self.needed.max(reach);
+        }
+        let t = region.and_then(|r| sheet::toward(self.map, r, target));
+        self.towards.insert(n, t);
+        t
+    }
+
+    /// A node's link in its sheet chain ([`sheet::link`]).
+    fn sheet_link(&mut self, n: Node) -> Option<sheet::Link> {
+        let lattice = self.lattice;
+        let mut known: HashMap<Node, (Option<Region>, Option<Toward>)> = HashMap::new();
+        for c in std::iter::once(n).chain(sheet::candidates(&lattice, n)) {
+            let r = self.region(c);
+            let t = if r.is_some() { self.toward(c) } else { None };
+            known.insert(c, (r, t));
+        }
+        sheet::link(
+            &lattice,
+            self.map,
+            n,
+            |c| known.get(&c).and_then(|x| x.0),
+            |c| known.get(&c).and_then(|x| x.1),
+        )
+    }
+
+    /// A node's sheet value, along its chain to the root as the sweep computes it.
+    fn sheet_value(&mut self, node: Node) -> Option<sheet::Value> {
+        let mut chain: Vec<(Node, sheet::Link)> = Vec::new();
+        let mut c = node;
+        while !self.sheets.contains_key(&c) {
+            let Some(l) = self.sheet_link(c) else {
+                self.sheets.insert(c, None);
+                break;
+            };
+            chain.push((c, l));
+            match l {
+                sheet::Link::Parent(p) => c = p,
+                sheet::Link::Root { .. } => break,
+            }
+        }
+        if let Some((
+            _,
+            sheet::Link::Root {
+                across: Some(x), ..
+            },
+        )) = chain.last()
+        {
+            self.ensure_trees(&[*x]);
+        }
+        for (c, l) in chain.into_iter().rev() {
+            let region = self.region(c)?;
+            let target = self.lattice.target(c);
+            let v = match l {
+                sheet::Link::Parent(p) => {
+                    let pv = self.sheets.get(&p).cloned().flatten();
+                    pv.map(|pv| {
+                        let from = Some((self.lattice.target(p), &pv));
+                        sheet::value(&self.ctx, region, target, &l, from, None)
+                    })
+                }
+                sheet::Link::Root { across, .. } => {
+                    let a = across.and_then(|x| {
+                        let t = self.lattice.target(x);
+                        self.trees.get(&x).cloned().flatten().map(|a| (t, a))
+                    });
+                    let a = a.as_ref().map(|(t, a)| (*t, a));
+                    Some(sheet::value(&self.ctx, region, target, &l, None, a))
+                }
+            };
+            let v = v.filter(|v| v.iter().any(|pair| pair.iter().any(Option::is_some)));
+            self.sheets.insert(c, v);
+        }
+        self.sheets.get(&node).cloned().flatten()
     }
 
     /// The sweep's final answer at a node.

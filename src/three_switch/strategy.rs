@@ -11,8 +11,10 @@
 //! no parent); where no mode converged so, the other kind gets the full discovery, and
 //! then the multi-start grid. The fastest solution of all modes found is reported (the
 //! first of equal T): the region says which kind the paper's construction calls for, not
-//! which is faster. A sheet that no chain carries and no seed meets is missed (README,
-//! Limitations: two corners of the `l = 0.5` map).
+//! which is faster. The sweep then carries the other kind toward Φ0 as well
+//! ([`crate::sweep::sheet`], with [`sheet_step`] and [`boundary_seed`]); a sheet that no
+//! chain carries and no seed meets is missed (README, Limitations: two corners of the
+//! `l = 0.5` map).
 
 use super::solver::{continuation_in_l, multistart_any, solve_from_seeds};
 use super::{Answer, Candidate, ModeSolution, Seed, SolveFailure, SolverOptions};
@@ -148,6 +150,38 @@ pub fn other_modes(region: Region) -> Vec<Mode> {
     .into_iter()
     .flat_map(|(k, a)| [Mode::new(k, a, 0), Mode::new(k, a, 1)])
     .collect()
+}
+
+/// The modes a sheet chain carries toward Φ0 (see [`crate::sweep::sheet`]): the other
+/// kind with the region's α, β = 0 then 1.
+pub fn sheet_modes(region: Region) -> Vec<Mode> {
+    other_modes(region).into_iter().take(2).collect()
+}
+
+/// Path halvings of a step of a sheet chain: a step is one grid step (or from the branch
+/// point within [`crate::sweep::sheet::ROOT_STEPS`] of it), a short path.
+pub const SHEET_HALVINGS: u32 = 2;
+
+/// One step of a sheet chain: `mode` at `target` from `seed` alone (no other seeds, no
+/// continuation in `l`), within [`TARGET_BUDGET`].
+pub fn sheet_step(ctx: &Context, target: [f64; 2], mode: Mode, seed: Seed) -> Option<ModeSolution> {
+    let e = Endpoints {
+        start: ctx.start,
+        target,
+    };
+    let opts = SolverOptions {
+        path_halvings: SHEET_HALVINGS,
+        ..direct(ctx.opts)
+    };
+    crate::integrate::with_budget(TARGET_BUDGET, || {
+        solve_from_seeds(ctx.arm, &e, mode, &[seed], &opts).ok()
+    })
+}
+
+/// The one-switch control of boundary point `p` of branch `bm` as a degenerate
+/// three-switch seed of `mode` (of either kind).
+pub fn boundary_seed(mode: Mode, bm: OneSwitchMode, p: &BoundaryPoint) -> Seed {
+    Seed::guess(p.phi, degenerate(mode, bm, p))
 }
 
 /// A mode of the other kind or α: from the parent's solution; at a target without a
