@@ -85,6 +85,23 @@ fn library_and_command_line_give_identical_json_at_200_random_targets() {
     assert!(solved >= 190, "only {solved} of 200 solved");
 }
 
+/// `solve` at grid point `k` of `sweep` (of `problem`, arm `l`) gives the point's answer.
+fn assert_solve_gives_the_row(
+    problem: &Problem,
+    sweep: &regionmap::sweep::Sweep,
+    k: usize,
+    l: f64,
+) {
+    let p = &sweep.points[k];
+    let t = problem.solve(p.phi).unwrap();
+    assert_eq!(
+        Some(&t.answer),
+        p.answer.as_ref(),
+        "l {l}, point {k} at {:?}",
+        p.phi
+    );
+}
+
 #[test]
 fn solve_equals_the_sweep_at_grid_points() {
     for (l, start, grid, extent) in [
@@ -103,14 +120,7 @@ fn solve_equals_the_sweep_at_grid_points() {
         let mut rng = Rng::new(5);
         for _ in 0..60 {
             let k = (rng.next_u64() % ms.sweep.points.len() as u64) as usize;
-            let p = &ms.sweep.points[k];
-            let t = problem.solve(p.phi).unwrap();
-            assert_eq!(
-                Some(&t.answer),
-                p.answer.as_ref(),
-                "l {l}, point {k} at {:?}",
-                p.phi
-            );
+            assert_solve_gives_the_row(&problem, &ms.sweep, k, l);
         }
     }
 }
@@ -138,15 +148,8 @@ fn solve_equals_the_sweep_where_a_sheet_chain_gave_the_answer() {
         );
         let mut local = 0;
         for &k in &sw.from_sheets {
-            let p = &sw.points[k];
-            local += usize::from(problem.local_extent(p.phi).is_some());
-            let t = problem.solve(p.phi).unwrap();
-            assert_eq!(
-                Some(&t.answer),
-                p.answer.as_ref(),
-                "l {l}, point {k} at {:?}",
-                p.phi
-            );
+            local += usize::from(problem.local_extent(sw.points[k].phi).is_some());
+            assert_solve_gives_the_row(&problem, sw, k, l);
         }
         assert!(local >= least_local, "l {l}: {local} on local maps");
     }
