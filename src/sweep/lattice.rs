@@ -72,10 +72,11 @@ impl Lattice {
         crate::three_switch::strategy::seed_reach(reach + halo)
     }
 
-    /// Whether `solve` uses the whole map for `node`: its local box
-    /// ([`Self::local_reach`]) is not smaller than the grid's box.
+    /// Whether `solve` uses the whole map for `node`: a node of the grid whose local box
+    /// ([`Self::local_reach`]) is not smaller than the grid's box (beyond the grid,
+    /// `solve` always traces a local box).
     pub fn uses_whole_map(&self, node: Node) -> bool {
-        self.local_reach(self.target(node)) >= self.extent
+        self.contains(node) && self.local_reach(self.target(node)) >= self.extent
     }
 
     /// The spacing `2E / d` of neighbouring nodes.
