@@ -514,10 +514,12 @@ impl Problem {
     }
 
     /// Half-width of the smallest box around the start that holds every node the replay
-    /// of `target` looks at: within `REPAIR_PASSES + 1` grid steps of the target (its
-    /// anchor and the window of the repair passes), no farther from the start, each with
-    /// its boundary seeds within [`crate::three_switch::strategy::seed_box`] of the start. `None` where that
-    /// box is not smaller than the problem's: `solve` then uses the problem's map.
+    /// of `target` looks at ([`Lattice::local_reach`]): within `REPAIR_PASSES + 1` grid
+    /// steps of the target (its anchor and the window of the repair passes), no farther
+    /// from the start, each with its boundary seeds within
+    /// [`crate::three_switch::strategy::seed_box`] of the start (its sheet chain stays
+    /// inside, see [`crate::sweep::sheet`]). `None` where that box is not smaller than
+    /// the problem's: `solve` then uses the problem's map.
     ///
     /// ```
     /// use regionmap::pipeline::Problem;
