@@ -768,7 +768,7 @@ const GROWTH_MARGIN: f64 = 0.5;
 /// `b` (traced over a box inside the one of half-width `outer`), its branches continued
 /// to ever larger boxes until none may come back into the box before leaving the outer
 /// one ([`excursion`]; each box larger than the last by the largest excursion and
-/// [`GROWTH_MARGIN`]), at most to the outer box (`opts` but for the extent). Over the box
+/// `GROWTH_MARGIN`), at most to the outer box (`opts` but for the extent). Over the box
 /// it returns, the regions of every point inside `b`'s box (0.2 or more inside, see
 /// [`returns_into`]) are those of the trace over the outer box: what lies outside never
 /// comes back in.
