@@ -373,24 +373,19 @@ impl<'a> Replay<'a> {
         for (c, l) in chain.into_iter().rev() {
             let region = self.region(c)?;
             let target = self.lattice.target(c);
-            let v = match l {
+            let lattice = self.lattice;
+            let (parent, across) = match l {
                 sheet::Link::Parent(p) => {
-                    let pv = self.sheets.get(&p).cloned().flatten();
-                    pv.map(|pv| {
-                        let from = Some((self.lattice.target(p), &pv));
-                        sheet::value(&self.ctx, region, target, &l, from, None)
-                    })
+                    let pv = self.sheets.get(&p).and_then(Option::as_ref);
+                    (pv.map(|v| (lattice.target(p), v)), None)
                 }
                 sheet::Link::Root { across, .. } => {
-                    let a = across.and_then(|x| {
-                        let t = self.lattice.target(x);
-                        self.trees.get(&x).cloned().flatten().map(|a| (t, a))
-                    });
-                    let a = a.as_ref().map(|(t, a)| (*t, a));
-                    Some(sheet::value(&self.ctx, region, target, &l, None, a))
+                    let a = across
+                        .and_then(|x| Some((lattice.target(x), self.trees.get(&x)?.as_ref()?)));
+                    (None, a)
                 }
             };
-            let v = v.filter(|v| v.iter().any(|pair| pair.iter().any(Option::is_some)));
+            let v = sheet::value(&self.ctx, region, target, &l, parent, across);
             self.sheets.insert(c, v);
         }
         self.sheets.get(&node).cloned().flatten()

@@ -61,30 +61,24 @@ impl Toward {
     }
 }
 
-/// The point nearest to `target` of the branches bounding `region`, among those within
-/// [`strategy::seed_box`] of the start (the points a trace of `solve`'s box offers too);
-/// the first of equal distance.
+/// The point nearest to `target` of the branches bounding `region` (see
+/// [`strategy::nearest_seed_point`]); the first of equal distance.
 pub(crate) fn toward(map: &RegionMap, region: Region, target: [f64; 2]) -> Option<Toward> {
-    let poly = map.polygon(region)?;
-    let s = map.boundary.start;
-    let reach = strategy::seed_box(s, target);
-    let mut best: Option<Toward> = None;
-    for &bm in &poly.between {
-        for (index, p) in map.boundary.branch(bm).points.iter().enumerate().skip(1) {
-            if (p.phi[0] - s[0]).abs() > reach || (p.phi[1] - s[1]).abs() > reach {
-                continue;
-            }
-            let dist = distance(p.phi, target);
-            if best.is_none_or(|b| dist < b.dist) {
-                best = Some(Toward {
-                    branch: bm,
-                    index,
-                    dist,
-                });
-            }
+    let mut best: Option<(Toward, f64)> = None;
+    for &bm in &map.polygon(region)?.between {
+        let Some((index, d2)) = strategy::nearest_seed_point(map, bm, target) else {
+            continue;
+        };
+        if best.is_none_or(|b| d2 < b.1) {
+            let t = Toward {
+                branch: bm,
+                index,
+                dist: d2.sqrt(),
+            };
+            best = Some((t, d2));
         }
     }
-    best
+    best.map(|b| b.0)
 }
 
 fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -167,7 +161,8 @@ pub(crate) type Value = Vec<[Option<ModeSolution>; 2]>;
 
 /// The chain value of a node of `region` at `target` from its link: `parent`, the
 /// parent's value (with its target), or at a root `across`, the tree value of the node
-/// across (with its target).
+/// across (with its target). `None` where no mode is reached (a parent without a value
+/// reaches none).
 pub(crate) fn value(
     ctx: &Context,
     region: Region,
@@ -175,14 +170,15 @@ pub(crate) fn value(
     link: &Link,
     parent: Option<([f64; 2], &Value)>,
     across: Option<([f64; 2], &Answer)>,
-) -> Value {
+) -> Option<Value> {
+    if matches!(link, Link::Parent(_)) && parent.is_none() {
+        return None;
+    }
     let modes = strategy::sheet_modes(region);
     let seeds = |m: usize, mode: Mode| -> [Option<Seed>; 2] {
         match link {
             Link::Parent(_) => {
-                let Some((t, v)) = parent else {
-                    return [None, None];
-                };
+                let (t, v) = parent.expect("checked above");
                 let from = |i: usize| v.get(m)?[i].as_ref().map(|s| Seed::from_solution(t, s));
                 [from(0), from(1)]
             }
@@ -197,7 +193,7 @@ pub(crate) fn value(
             }
         }
     };
-    modes
+    let v: Value = modes
         .iter()
         .enumerate()
         .map(|(m, &mode)| {
@@ -206,7 +202,10 @@ pub(crate) fn value(
             let (a, b) = rayon::join(|| step(a), || step(b));
             [a, b]
         })
-        .collect()
+        .collect();
+    v.iter()
+        .any(|pair| pair.iter().any(Option::is_some))
+        .then_some(v)
 }
 
 /// The chain values of every node of a grid (`targets`, `regions` by index; `tree`: the
@@ -248,21 +247,19 @@ pub(crate) fn values(
         |k, parent: Option<&Option<Value>>| {
             let link = links[k].as_ref()?;
             let target = lattice.target(lattice.node(k));
-            let parent = match (link, parent) {
-                (Link::Parent(c), Some(Some(v))) => Some((lattice.target(*c), v)),
-                (Link::Parent(_), _) => return None,
-                _ => None,
+            let (parent, across) = match *link {
+                Link::Parent(c) => (
+                    parent
+                        .and_then(Option::as_ref)
+                        .map(|v| (lattice.target(c), v)),
+                    None,
+                ),
+                Link::Root { across, .. } => {
+                    let a = across.and_then(|c| Some((lattice.target(c), tree[at(c)?].as_ref()?)));
+                    (None, a)
+                }
             };
-            let across = match link {
-                Link::Root {
-                    across: Some(c), ..
-                } => at(*c).and_then(|i| Some((lattice.target(*c), tree[i].as_ref()?))),
-                _ => None,
-            };
-            let v = value(ctx, regions[k]?, target, link, parent, across);
-            v.iter()
-                .any(|pair| pair.iter().any(Option::is_some))
-                .then_some(v)
+            value(ctx, regions[k]?, target, link, parent, across)
         },
         &|| {},
     )

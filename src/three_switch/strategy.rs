@@ -270,23 +270,7 @@ pub fn boundary_seeds(map: &RegionMap, region: Region, mode: Mode, target: [f64;
     let mut out = Vec::new();
     for &bm in &poly.between {
         let br = map.boundary.branch(bm);
-        let usable = |p: &BoundaryPoint| {
-            (p.phi[0] - s[0]).abs() <= reach && (p.phi[1] - s[1]).abs() <= reach
-        };
-        let nearest = br
-            .points
-            .iter()
-            .enumerate()
-            .skip(1)
-            .filter(|(_, p)| usable(p))
-            .map(|(i, p)| {
-                (
-                    i,
-                    (p.phi[0] - target[0]).powi(2) + (p.phi[1] - target[1]).powi(2),
-                )
-            })
-            .min_by(|a, b| a.1.total_cmp(&b.1));
-        let Some((k, _)) = nearest else {
+        let Some((k, _)) = nearest_seed_point(map, bm, target) else {
             continue;
         };
         for &off in &BOUNDARY_OFFSETS {
@@ -295,12 +279,44 @@ pub fn boundary_seeds(map: &RegionMap, region: Region, mode: Mode, target: [f64;
                 continue;
             }
             let p = &br.points[i as usize];
-            if usable(p) {
+            if in_box(s, reach, p.phi) {
                 out.push(Seed::guess(p.phi, degenerate(mode, bm, p)));
             }
         }
     }
     out
+}
+
+/// The point of branch `bm` nearest to `target` (the first of equal distance; the
+/// branch's first point, the start, excluded) among those within [`seed_box`] of the
+/// start, so that a trace over that box, as `solve` makes, offers the same points: its
+/// index along the branch and its squared distance.
+pub fn nearest_seed_point(
+    map: &RegionMap,
+    bm: OneSwitchMode,
+    target: [f64; 2],
+) -> Option<(usize, f64)> {
+    let s = map.boundary.start;
+    let reach = seed_box(s, target);
+    map.boundary
+        .branch(bm)
+        .points
+        .iter()
+        .enumerate()
+        .skip(1)
+        .filter(|(_, p)| in_box(s, reach, p.phi))
+        .map(|(i, p)| {
+            (
+                i,
+                (p.phi[0] - target[0]).powi(2) + (p.phi[1] - target[1]).powi(2),
+            )
+        })
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+}
+
+/// Whether `phi` lies in the box of half-width `reach` around `s`.
+fn in_box(s: [f64; 2], reach: f64, phi: [f64; 2]) -> bool {
+    (phi[0] - s[0]).abs() <= reach && (phi[1] - s[1]).abs() <= reach
 }
 
 /// The one-switch control of boundary point `p` of branch `bm` as a (degenerate)
