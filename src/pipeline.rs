@@ -120,17 +120,6 @@ pub enum ProblemError {
         /// The target.
         target: [f64; 2],
     },
-    /// The target's sheet chain kept reaching beyond the traced box (after
-    /// [`MAX_WIDENINGS`] widenings; only for a target outside the problem's box).
-    #[error(
-        "target ({}, {}): its sheet chain reaches beyond every box traced for it",
-        target[0],
-        target[1]
-    )]
-    ChainTooWide {
-        /// The target.
-        target: [f64; 2],
-    },
     /// No three-switch mode converged for the target.
     #[error("no three-switch mode converged for target ({}, {})", target[0], target[1])]
     NoSolution {
@@ -287,10 +276,6 @@ pub struct Problem {
     start: [f64; 2],
     options: Options,
 }
-
-/// Times `solve` widens its local map for a target's sheet chain before it gives up (a
-/// target in the problem's box falls back to the problem's map instead).
-pub const MAX_WIDENINGS: usize = 6;
 
 /// The answer for one target.
 #[derive(Debug, Clone, PartialEq)]
@@ -556,39 +541,26 @@ impl Problem {
     }
 
     /// The answer for `target` by replaying the sweep, and (with `optimal`) the analysis
-    /// along its chain of parents: on a local map ([`Problem::local_extent`]), widened as
-    /// far as the target's sheet chain reaches (see [`crate::sweep::sheet`]), or on the
-    /// problem's map where the box would not be smaller.
+    /// along its chain of parents: on a local map ([`Problem::local_extent`], which also
+    /// holds the target's sheet chain, see [`crate::sweep::sheet::candidates`]), or on
+    /// the problem's map where the box would not be smaller.
     fn replayed(&self, target: [f64; 2], optimal: bool) -> Result<TargetAnswer, ProblemError> {
         target_in_range(self.start, target)?;
-        let mut r = self.local_extent(target);
-        for _ in 0..MAX_WIDENINGS {
-            let Some(rr) = r else { break };
-            let map = self.local_map(rr, target)?;
-            let (t, wider) = self.replay_on(&map, target, optimal, Some(rr))?;
-            let Some(need) = wider else { return Ok(t) };
-            // In the problem's box (where a chain stays inside the local box, see
-            // `sheet::link`), the problem's map; outside, a box with a margin.
-            let margin = (sweep::REPAIR_PASSES + 1) as f64 * self.lattice().spacing();
-            r = (!self.in_box(target)).then_some(need + margin);
-        }
-        match r {
-            None => Ok(self
-                .replay_on(&self.region_map()?, target, optimal, None)?
-                .0),
-            Some(_) => Err(ProblemError::ChainTooWide { target }),
+        match self.local_extent(target) {
+            Some(r) => self.replay_on(&self.local_map(r, target)?, target, optimal, Some(r)),
+            None => self.replay_on(&self.region_map()?, target, optimal, None),
         }
     }
 
     /// The replay on `map` (traced over the box of half-width `limit`, where it is a
-    /// local map); with the half-width of a wider box where a sheet chain needs one.
+    /// local map).
     fn replay_on(
         &self,
         map: &RegionMap,
         target: [f64; 2],
         optimal: bool,
         limit: Option<f64>,
-    ) -> Result<(TargetAnswer, Option<f64>), ProblemError> {
+    ) -> Result<TargetAnswer, ProblemError> {
         let lattice = self.lattice();
         let opts = self.solver_options();
         let ctx = Context {
@@ -641,7 +613,7 @@ impl Problem {
         };
         let mut answer = answer;
         answer.forget_linearizations();
-        let t = TargetAnswer {
+        Ok(TargetAnswer {
             endpoints: Endpoints {
                 start: self.start,
                 target,
@@ -649,8 +621,7 @@ impl Problem {
             answer,
             analysis,
             chain: chain.len() + 1,
-        };
-        Ok((t, replay.needs_wider_map()))
+        })
     }
 
     /// The analysis of `target` as the optimal sweep makes it: of its answer, from its

@@ -171,7 +171,6 @@ pub fn library_error(e: ProblemError) -> CliError {
         )),
         other @ (ProblemError::Map(_)
         | ProblemError::Unclassified { .. }
-        | ProblemError::ChainTooWide { .. }
         | ProblemError::NoSolution { .. }
         | ProblemError::Integration(_)
         | ProblemError::NoOptimum { .. }) => CliError::failed(other.to_string()),

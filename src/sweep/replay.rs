@@ -36,7 +36,6 @@ pub struct Replay<'a> {
     towards: HashMap<Node, Option<Toward>>,
     sheets: HashMap<Node, Option<sheet::Value>>,
     limit: Option<f64>,
-    needed: f64,
 }
 
 impl<'a> Replay<'a> {
@@ -63,24 +62,14 @@ impl<'a> Replay<'a> {
             towards: HashMap::new(),
             sheets: HashMap::new(),
             limit: None,
-            needed: 0.0,
         }
     }
 
-    /// Declares `map` traced over the box of half-width `limit` only (a local map): a
-    /// sheet chain that needs branch points beyond it is noted ([`Self::needs_wider_map`]).
+    /// Declares `map` traced over the box of half-width `limit` only (a local map): the
+    /// sheet chains stay inside it (`sheet::candidates`; checked in debug builds).
     pub fn with_limit(mut self, limit: f64) -> Self {
         self.limit = Some(limit);
         self
-    }
-
-    /// Where a sheet chain met a node whose seed box exceeds the local map's box: the
-    /// half-width of the box that holds every seed box met. The answers are then to be
-    /// replayed on a map traced over it.
-    pub fn needs_wider_map(&self) -> Option<f64> {
-        self.limit
-            .filter(|&lim| self.needed > lim)
-            .map(|_| self.needed)
     }
 
     /// The region of a node (`None`: not a node of the grid), classified once.
@@ -311,18 +300,20 @@ impl<'a> Replay<'a> {
         }
     }
 
-    /// The nearest bounding branch point of a node (see [`sheet::toward`]), noting a seed
-    /// box beyond the map's.
+    /// The nearest bounding branch point of a node (see [`sheet::toward`]).
     fn toward(&mut self, n: Node) -> Option<Toward> {
         if let Some(t) = self.towards.get(&n) {
             return *t;
         }
         let region = self.region(n);
         let target = self.lattice.target(n);
-        if region.is_some() {
-            let reach = strategy::seed_box(self.lattice.start, target);
-            self.needed = self.needed.max(reach);
-        }
+        debug_assert!(
+            region.is_none()
+                || self
+                    .limit
+                    .is_none_or(|lim| strategy::seed_box(self.lattice.start, target) <= lim),
+            "a sheet chain left the local box at {target:?}"
+        );
         let t = region.and_then(|r| sheet::toward(self.map, r, target));
         self.towards.insert(n, t);
         t
