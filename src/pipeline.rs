@@ -649,7 +649,7 @@ impl Problem {
             .filter_map(get)
             .map(sweep::Search::link)
             .collect();
-        Some(sweep::repair_optimum(&self.arm, &e, &own, &nbs, &oopts).unwrap_or(own))
+        Some(sweep::final_analysis(&self.arm, &e, &own, &nbs, &oopts))
     }
 
     /// The three-switch answer for `target` (absolute angles), exactly as the sweep

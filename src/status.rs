@@ -192,6 +192,12 @@ named_enum! {
         /// Not certified, but the certificate names no time at which to insert a needle
         /// (the end conditions or `H ≥ 0` fail rather than a switching function's sign).
         Unlocated = "violation_not_located",
+        /// The switchings bunch where a singular arc of *order 2* lies (`∂σ_d''/∂M_d`
+        /// vanishes, `∂σ_d''''/∂M_d < 0`, its torque inside the bounds): its junctions
+        /// with bang arcs chatter (Fuller), which neither relay controls nor regionmap's
+        /// singular arcs (order 1) represent. Set in place of the reason the search
+        /// stopped on (named in the note).
+        OrderTwoArc = "order2_singular_arc",
     }
 }
 

@@ -438,6 +438,21 @@ fn where_the_search_ends_short_it_says_why_and_the_reason_is_true() {
         // Another needle (two switchings) would pass the limit.
         Some(ShortReason::MaxSwitchings) => assert!(n + 2 > optimal::MAX_SWITCHES, "{n}"),
         Some(ShortReason::NegligibleGain) => assert!(short.needles > 0),
+        // The bunch read as an arc of order 2 (checked against independent derivatives
+        // in tests/singular_order.rs); the note still says where the search stopped.
+        Some(ShortReason::OrderTwoArc) => {
+            let b = short.bunch.as_ref().expect("the bunch read");
+            assert_eq!((b.drive, b.order), (2, 2));
+            let note = short.note.as_deref().unwrap_or_default();
+            if note.starts_with("stopped: more than") {
+                assert!(n + 2 > optimal::MAX_SWITCHES, "{n}");
+            } else {
+                assert!(
+                    note.starts_with("stopped: the last needle") && short.needles > 0,
+                    "{note}"
+                );
+            }
+        }
         other => panic!("unexpected reason {other:?}: {:?}", short.note),
     }
     // Still a control that reaches the target.

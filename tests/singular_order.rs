@@ -11,10 +11,15 @@
 //!   condition of order 2) and the order-2 torque is admissible and close to the bunch's mean
 //!   torque: an arc of order 2, whose junctions with bang arcs chatter — not a relay control
 //!   with finitely many switchings, and not the order-1 arc regionmap computes.
+//!   regionmap's own reading of the bunch (`optimal::bunch`, exact derivatives) must name
+//!   it so (`order2_singular_arc`), with the same torques.
+//! - l = 0.5, (1.047198, −2.303835): M1's switchings bunch, of order 1 by the independent
+//!   derivatives; regionmap must not call it order 2, and its order-1 torques must agree.
 
 use regionmap::control::Relay;
 use regionmap::model::dynamics::{costate_rhs, rhs, switching_function};
 use regionmap::model::{Arm, Endpoints};
+use regionmap::status::ShortReason;
 
 type Z = [f64; 8];
 
@@ -76,7 +81,7 @@ fn probe(
         z = advance(arm, &z, m, mid - now);
         now = mid;
         if (from..=to).contains(&mid) {
-            let h = 0.02f64.min(0.25 * (w[1] - w[0]));
+            let h = 0.005f64.min(0.25 * (w[1] - w[0]));
             let at = |v: f64| {
                 let mut mv = m;
                 mv[d] = v;
@@ -183,4 +188,51 @@ fn an_m2_bunch_up_to_t_approaches_a_singular_arc_of_order_2() {
     }
     println!("order-2 torque median {median:.4}, the relay's mean torque on the bunch {mean:.4}");
     assert!((median - mean).abs() <= 0.15, "{median} vs {mean}");
+    // regionmap's own reading of the bunch (exact derivatives) names the same arc.
+    assert_eq!(o.short, Some(ShortReason::OrderTwoArc), "{:?}", o.note);
+    let b = o.bunch.as_ref().expect("the bunch");
+    assert_eq!((b.drive, b.order), (2, 2));
+    assert_eq!(b.from, from);
+    assert_eq!(b.to, to);
+    assert_eq!(b.samples, inner.len());
+    agrees(b.torque_range, inner.iter().map(|r| r[4]));
+}
+
+/// `range` is the smallest and largest of `values`, within 2e-3 (the finite differences with
+/// steps up to 0.005 are good to about 5e-4 there; with 0.02, to 8e-3).
+fn agrees(range: [f64; 2], values: impl Iterator<Item = f64>) {
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    });
+    println!("regionmap {range:?}, independent [{lo}, {hi}]");
+    assert!((range[0] - lo).abs() <= 2e-3 && (range[1] - hi).abs() <= 2e-3);
+}
+
+#[test]
+fn an_m1_bunch_of_order_1_is_not_called_order_2_and_mirrors() {
+    // l = 0.5, (1.047198, −2.303835): M1's switchings bunch up to T; the order-1 torque
+    // leaves the bound ±2 there, so regionmap's order-1 solver finds no arc.
+    let target = [1.0471975511965976, -2.3038346126325147];
+    let (arm, e, o) = optimum(0.5, target);
+    assert_eq!(o.short, Some(ShortReason::MaxSwitchings), "{:?}", o.note);
+    let b = o.bunch.clone().expect("the bunch");
+    assert_eq!((b.drive, b.order), (1, 1));
+    let rows = probe(&arm, &e, &o.control, o.certificate.lambda0, 0, b.from, b.to);
+    let inner = &rows[..rows.len() - 1];
+    assert_eq!(inner.len(), b.samples);
+    for r in inner {
+        println!("t {:.4}: B {:+.3e}, M1* (order 1) {:+.4}", r[0], r[1], r[2]);
+        assert!(r[1].abs() > 0.1, "of order 1: {r:?}");
+    }
+    agrees(b.order_one_torque_range, inner.iter().map(|r| r[2]));
+    // The central symmetry: the mirrored target, the mirrored bunch.
+    let (_, _, m) = optimum(0.5, [-target[0], -target[1]]);
+    let mb = m.bunch.expect("the mirrored bunch");
+    assert_eq!((mb.drive, mb.order, mb.samples), (1, 1, b.samples));
+    let [lo, hi] = b.order_one_torque_range;
+    let [mlo, mhi] = mb.order_one_torque_range;
+    assert!(
+        (mlo + hi).abs() <= 1e-6 && (mhi + lo).abs() <= 1e-6,
+        "{mb:?} vs {b:?}"
+    );
 }

@@ -5,8 +5,9 @@
 //! optimum, the singular extremal is computed.
 //!
 //! Dependencies run one way: `options` ← `certificate` ← `switching` ←
-//! `second_order` ← `singular` ← `sto`.
+//! `second_order` ← `singular` ← `bunch` ← `sto`.
 
+mod bunch;
 mod certificate;
 mod options;
 mod second_order;
@@ -14,6 +15,7 @@ mod singular;
 mod sto;
 mod switching;
 
+pub use bunch::{Bunch, ORDER_TWO_RTOL, bunch};
 pub use certificate::{Certificate, CostateSample, PmpStatus, certify, normalized};
 pub use options::{CertifyOptions, OptimumOptions, Starts};
 pub use second_order::{EIGEN_TOL, STRICT_MARGIN, SecondOrder, second_order, strict_bang_bang};
@@ -22,6 +24,7 @@ pub use singular::{
 };
 pub use sto::{
     MAX_SWITCHES, Optimum, OptimumFailure, TABLE_AIM, continue_optimum, optimize, optimize_below,
+    read_bunch,
 };
 
 use crate::control::Relay;
@@ -85,7 +88,10 @@ pub fn analyse(
     opts: &OptimumOptions,
 ) -> Result<Analysis, IntegrationError> {
     let pmp = certify(arm, e, u, &opts.certify)?;
-    let optimum = optimize(arm, e, u, opts);
+    let mut optimum = optimize(arm, e, u, opts);
+    if let Ok(o) = &mut optimum {
+        read_bunch(arm, e, o, opts);
+    }
     let extremals_found = usize::from(
         optimum
             .as_ref()

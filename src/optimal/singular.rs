@@ -40,7 +40,7 @@ fn hamiltonian<S: Scalar>(arm: &Arm, x: &[S; 4], lam: &[S; 4], m: &[S; 2]) -> S 
 }
 
 /// `z' = (f, −∂H/∂x)` on `z = (x, λ)`.
-fn flow<S: Scalar>(arm: &Arm, z: &[S; 8], m: &[S; 2]) -> [S; 8] {
+pub(super) fn flow<S: Scalar>(arm: &Arm, z: &[S; 8], m: &[S; 2]) -> [S; 8] {
     let (x, lam) = split(z);
     let f = dynamics::rhs(arm, &x, m);
     let g = dynamics::costate_rhs(arm, &x, &lam, m);
@@ -61,15 +61,29 @@ fn sigma_dot<S: Scalar>(arm: &Arm, z: &[S; 8], m: &[S; 2], d: usize) -> S {
 }
 
 /// `σ_d''` along `z' = flow(z, M)`.
-fn sigma_ddot(arm: &Arm, z: &[f64; 8], m: &[f64; 2], d: usize) -> f64 {
+fn sigma_ddot<S: Scalar>(arm: &Arm, z: &[S; 8], m: &[S; 2], d: usize) -> S {
     let f = flow(arm, z, m);
-    let zd: [Dual<f64>; 8] = std::array::from_fn(|i| Dual { v: z[i], d: f[i] });
+    let zd: [Dual<S>; 8] = std::array::from_fn(|i| Dual { v: z[i], d: f[i] });
     sigma_dot(arm, &zd, &m.map(Dual::c), d).d
+}
+
+/// `σ_d'''` along `z' = flow(z, M)`, the torques held.
+fn sigma_d3<S: Scalar>(arm: &Arm, z: &[S; 8], m: &[S; 2], d: usize) -> S {
+    let f = flow(arm, z, m);
+    let zd: [Dual<S>; 8] = std::array::from_fn(|i| Dual { v: z[i], d: f[i] });
+    sigma_ddot(arm, &zd, &m.map(Dual::c), d).d
+}
+
+/// `σ_d''''` along `z' = flow(z, M)`, the torques held.
+pub(super) fn sigma_d4<S: Scalar>(arm: &Arm, z: &[S; 8], m: &[S; 2], d: usize) -> S {
+    let f = flow(arm, z, m);
+    let zd: [Dual<S>; 8] = std::array::from_fn(|i| Dual { v: z[i], d: f[i] });
+    sigma_d3(arm, &zd, &m.map(Dual::c), d).d
 }
 
 /// The singular torque of drive `d` at `z` (the other drive's torque in `m`) and the
 /// Kelley coefficient `B = ∂σ_d''/∂M_d`: `M_d = −A/B` from `σ_d'' = A + B M_d = 0`.
-fn singular_torque(arm: &Arm, z: &[f64; 8], m: [f64; 2], d: usize) -> (f64, f64) {
+pub(super) fn singular_torque(arm: &Arm, z: &[f64; 8], m: [f64; 2], d: usize) -> (f64, f64) {
     let mut m0 = m;
     m0[d] = 0.0;
     let a = sigma_ddot(arm, z, &m0, d);
@@ -252,7 +266,7 @@ struct ZFlow<'a> {
 
 /// Integrator options of the state–costate flow (the error of all eight components
 /// counts), starting with step `h`.
-fn z_options(tol: Tolerance, h: f64) -> Options {
+pub(super) fn z_options(tol: Tolerance, h: f64) -> Options {
     Options {
         tol,
         n_err: 0,
@@ -582,7 +596,7 @@ const MAX_STEPS: usize = 5000;
 
 /// The run of `drive`'s switchings around `t` whose gaps are below `0.1·T`, when it has
 /// at least two switchings: `(first index, last index)`.
-fn cluster(u: &Relay, drive: usize, t: f64) -> Option<(usize, usize)> {
+pub(super) fn cluster(u: &Relay, drive: usize, t: f64) -> Option<(usize, usize)> {
     let sw = u.switches(drive);
     if sw.len() < 2 {
         return None;

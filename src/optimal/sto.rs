@@ -15,6 +15,7 @@
 use nalgebra::{DMatrix, DVector};
 use thiserror::Error;
 
+use super::bunch::{Bunch, bunch};
 use super::certificate::{Certificate, PmpStatus, certify, normalized};
 use super::options::OptimumOptions;
 use super::second_order::{SecondOrder, SecondOrderStatus, second_order};
@@ -81,6 +82,9 @@ pub struct Optimum {
     pub singular: Option<SingularSolution>,
     /// The second-order sufficient conditions (bang-bang optima only).
     pub second_order: SecondOrder,
+    /// Where the search ended short with switchings bunching up and no singular extremal
+    /// replaced them: what the bunch approaches.
+    pub bunch: Option<Bunch>,
 }
 
 impl Optimum {
@@ -617,6 +621,7 @@ fn search_from(
             short: None,
             singular: None,
             second_order: SecondOrder::bare(SecondOrderStatus::NotApplicable, "not tested"),
+            bunch: None,
         })
     };
     let mut iterations = 0;
@@ -751,6 +756,55 @@ fn try_singular(arm: &Arm, e: &Endpoints, best: &mut Optimum, opts: &OptimumOpti
         && s.control.t_final <= best.t_final + 1e-9;
     if ok {
         attach_singular(best, s);
+    }
+}
+
+/// Where the search of `best` ended short with switchings bunching up (no singular
+/// extremal in their place): reads what they approach ([`bunch`]) into `best.bunch`, adds
+/// it to the note, and names an arc of order 2 as the reason
+/// ([`ShortReason::OrderTwoArc`]). The pipeline applies it to every final answer (the
+/// sweep's and `solve`'s alike) and [`super::analyse`] to its own; [`optimize`] leaves it
+/// to the caller. Nothing else of `best` changes.
+///
+/// ```
+/// use regionmap::{model::{Arm, Endpoints}, optimal, pipeline::Problem};
+/// let arm = Arm::paper().with_l(0.5).unwrap();
+/// let e = Endpoints::from_origin([-2.5132741228718345, -5.654866776461628]);
+/// let t = Problem::builder().arm(arm).grid(61).build().unwrap().solve(e.target).unwrap();
+/// let best = t.answer.best().cloned().unwrap();
+/// let u = best.mode.relay(&arm, best.times).unwrap();
+/// let opts = optimal::OptimumOptions::default();
+/// let mut o = optimal::optimize(&arm, &e, &u, &opts).unwrap();
+/// assert!(o.bunch.is_none());
+/// optimal::read_bunch(&arm, &e, &mut o, &opts);
+/// assert_eq!(o.bunch.as_ref().map(|b| (b.drive, b.order)), Some((2, 2)));
+/// assert_eq!(o.short, Some(regionmap::status::ShortReason::OrderTwoArc));
+/// ```
+pub fn read_bunch(arm: &Arm, e: &Endpoints, best: &mut Optimum, opts: &OptimumOptions) {
+    if best.settled(opts) || best.singular.is_some() || best.bunch.is_some() {
+        return;
+    }
+    let stop = best.note.clone().unwrap_or_else(|| "stopped".into());
+    match bunch(arm, e, &best.control, &best.certificate, opts.tol) {
+        Ok(None) => {}
+        Ok(Some(b)) if b.order == 2 => {
+            best.short = Some(ShortReason::OrderTwoArc);
+            best.note = Some(format!(
+                "{stop}; {}: a singular arc of order 2, whose junctions with bang arcs chatter \
+                 (Fuller); not solved (regionmap's singular arcs are of order 1)",
+                b.describe()
+            ));
+            best.bunch = Some(b);
+        }
+        Ok(Some(b)) => {
+            best.note = Some(format!("{stop}; {}", b.describe()));
+            best.bunch = Some(b);
+        }
+        Err(err) => {
+            best.note = Some(format!(
+                "{stop}; the bunch of switchings was not read: {err}"
+            ))
+        }
     }
 }
 

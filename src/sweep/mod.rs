@@ -22,8 +22,8 @@ use rayon::prelude::*;
 pub use lattice::{Lattice, Node};
 use optimum::tree_search;
 pub use optimum::{
-    Link, REPAIR_MARGIN, Search, analysable, analyse_node, analyse_sweep, link, repair_optimum,
-    search_node,
+    Link, REPAIR_MARGIN, Search, analysable, analyse_node, analyse_sweep, final_analysis, link,
+    repair_optimum, search_node,
 };
 pub use replay::Replay;
 

@@ -456,6 +456,23 @@ pub fn analyse_sweep(
     }
 }
 
+/// The analysis a target reports: `own` repaired from its neighbours' tree analyses
+/// ([`repair_optimum`]), then, where its search ended short, the bunch of switchings read
+/// ([`optimal::read_bunch`]). The sweep and `solve` alike.
+pub fn final_analysis(
+    arm: &Arm,
+    e: &Endpoints,
+    own: &Analysis,
+    nbs: &[Link],
+    opts: &OptimumOptions,
+) -> Analysis {
+    let mut a = repair_optimum(arm, e, own, nbs, opts).unwrap_or_else(|| own.clone());
+    if let Ok(o) = &mut a.optimum {
+        optimal::read_bunch(arm, e, o, opts);
+    }
+    a
+}
+
 /// [`repair_optimum`] at every analysed node (`own`) from its grid neighbours' tree
 /// analyses (one Jacobi pass: every node reads the tree values only), in parallel.
 fn repair_sweep<'a>(
@@ -478,10 +495,7 @@ fn repair_sweep<'a>(
                 start: lattice.start,
                 target: points[k].phi,
             };
-            Some(Box::new(match repair_optimum(arm, &e, own, &nbs, opts) {
-                Some(a) => a.compact(),
-                None => own.clone(),
-            }))
+            Some(Box::new(final_analysis(arm, &e, own, &nbs, opts).compact()))
         })
         .collect()
 }
