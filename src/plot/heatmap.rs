@@ -15,6 +15,7 @@ use crate::boundary::Boundary;
 use crate::control::Structure;
 use crate::model::Scale;
 use crate::pipeline::MapSweep;
+use crate::status::ShortReason;
 use crate::sweep::{GridPoint, Lattice};
 
 /// Viridis, sampled at nine points (matplotlib's `viridis`, public domain).
@@ -110,6 +111,9 @@ pub struct Heatmap<'a> {
     pub missing_label: String,
     /// Points crossed out (e.g. an optimum that is not certified), and their legend text.
     pub crossed: (Vec<[f64; 2]>, String),
+    /// Points crossed out in magenta (an optimum not certified where the switchings bunch
+    /// on a singular arc of order 2, `order2_singular_arc`), and their legend text.
+    pub order_two: (Vec<[f64; 2]>, String),
     /// Points dotted (e.g. an optimum with a singular arc), and their legend text.
     pub dotted: (Vec<[f64; 2]>, String),
     /// How the angle axes are ticked.
@@ -127,20 +131,28 @@ fn title_of(ms: &MapSweep, what: &str) -> String {
     )
 }
 
-/// Solved points (other than the start) whose optimum is missing or not certified.
-fn uncertified(ms: &MapSweep) -> Vec<[f64; 2]> {
-    ms.sweep
-        .points
-        .iter()
-        .filter(|p| p.t_three_switch().is_some_and(|t| t > 0.0))
-        .filter(|p| {
-            !p.optimal
-                .as_ref()
-                .and_then(|a| a.optimum.as_ref().ok())
-                .is_some_and(|o| o.certificate.status.is_certified())
-        })
-        .map(|p| p.phi)
-        .collect()
+/// Solved points (other than the start) whose optimum is missing or not certified: those
+/// ending short on a singular arc of order 2, and the others, with their legend texts.
+fn uncertified(ms: &MapSweep) -> [(Vec<[f64; 2]>, String); 2] {
+    let (mut order_two, mut other) = (Vec::new(), Vec::new());
+    for p in &ms.sweep.points {
+        if !p.t_three_switch().is_some_and(|t| t > 0.0) {
+            continue;
+        }
+        let o = p.optimal.as_ref().and_then(|a| a.optimum.as_ref().ok());
+        if o.is_some_and(|o| o.certificate.status.is_certified()) {
+            continue;
+        }
+        if o.is_some_and(|o| o.short == Some(ShortReason::OrderTwoArc)) {
+            order_two.push(p.phi);
+        } else {
+            other.push(p.phi);
+        }
+    }
+    [
+        (order_two, "not certified, order-2 arc (chattering)".into()),
+        (other, "optimum not certified".into()),
+    ]
 }
 
 impl<'a> Heatmap<'a> {
@@ -162,6 +174,7 @@ impl<'a> Heatmap<'a> {
             title: title_of(ms, what),
             missing_label: missing_label.into(),
             crossed: (Vec::new(), String::new()),
+            order_two: (Vec::new(), String::new()),
             dotted: (Vec::new(), String::new()),
             ticks: Ticks::Pi,
         }
@@ -205,7 +218,7 @@ impl<'a> Heatmap<'a> {
             bar,
             "no optimum",
         );
-        m.crossed = (uncertified(ms), "optimum not certified".into());
+        [m.order_two, m.crossed] = uncertified(ms);
         m
     }
 
@@ -225,7 +238,7 @@ impl<'a> Heatmap<'a> {
             "T/T_opt − 1, %",
             "no optimum",
         );
-        m.crossed = (uncertified(ms), "optimum not certified".into());
+        [m.order_two, m.crossed] = uncertified(ms);
         m
     }
 
@@ -292,13 +305,15 @@ impl<'a> Heatmap<'a> {
             .filter(|(_, s)| s.as_ref().is_some_and(Structure::has_singular_arc))
             .map(|(p, _)| p.phi)
             .collect();
+        let [order_two, crossed] = uncertified(ms);
         Heatmap {
             lattice: ms.sweep.lattice,
             fill: Fill::Classes { classes, names },
             boundary: &ms.map.boundary,
             title: title_of(ms, "Structure of the time-optimal control"),
             missing_label: "no optimum, or the start".into(),
-            crossed: (uncertified(ms), "optimum not certified".into()),
+            crossed,
+            order_two,
             dotted: (dotted, "with a singular arc".into()),
             ticks: Ticks::Pi,
         }
@@ -377,6 +392,9 @@ fn draw_cells(
     Ok(())
 }
 
+/// The crosses of optima ending short on a singular arc of order 2.
+const ORDER_TWO: RGBColor = RGBColor(190, 0, 190);
+
 /// Φ0 on top (white halo), the dots, the crosses, the start.
 fn draw_overlays(chart: &mut Chart, fig: &Heatmap) -> Result<(), String> {
     let frame = Frame::of(chart);
@@ -403,6 +421,14 @@ fn draw_overlays(chart: &mut Chart, fig: &Heatmap) -> Result<(), String> {
                 .0
                 .iter()
                 .map(|p| Cross::new((p[0], p[1]), 5, RED.stroke_width(2))),
+        )
+        .map_err(err)?;
+    chart
+        .draw_series(
+            fig.order_two
+                .0
+                .iter()
+                .map(|p| Cross::new((p[0], p[1]), 5, ORDER_TWO.stroke_width(2))),
         )
         .map_err(err)?;
     let s = fig.boundary.start;
@@ -499,12 +525,6 @@ pub fn draw_heatmap(root: &Canvas, fig: &Heatmap) -> Result<(), String> {
             draw_legend_items(&legend, &items, w).map_err(err)?;
         }
         Fill::Classes { classes, names } => {
-            let rows = names.len().div_ceil(2) as u32;
-            let (body, legend) = rest.split_vertically(h - 50 - 80 - 30 * rows);
-            let (plot, _) = body.split_horizontally(w - 40);
-            let mut chart = grid_chart(&plot, fig)?;
-            draw_cells(&mut chart, &fig.lattice, |k| classes[k].map(|c| names[c].1))?;
-            draw_overlays(&mut chart, fig)?;
             let mut all: Vec<(Swatch, String)> = names
                 .iter()
                 .map(|(n, c)| (Swatch::Fill(*c), n.clone()))
@@ -512,6 +532,15 @@ pub fn draw_heatmap(root: &Canvas, fig: &Heatmap) -> Result<(), String> {
             all.append(&mut items);
             let missing = classes.iter().filter(|v| v.is_none()).count();
             push_marks(&mut all, fig, (missing > 0).then_some(missing));
+            // Two columns of 30 px rows; at least the height of the structures' rows and
+            // two more.
+            let rows = |n: usize| n.div_ceil(2) as u32;
+            let height = (80 + 30 * rows(names.len())).max(20 + 30 * rows(all.len()));
+            let (body, legend) = rest.split_vertically(h - 50 - height);
+            let (plot, _) = body.split_horizontally(w - 40);
+            let mut chart = grid_chart(&plot, fig)?;
+            draw_cells(&mut chart, &fig.lattice, |k| classes[k].map(|c| names[c].1))?;
+            draw_overlays(&mut chart, fig)?;
             draw_legend_items(&legend, &all, w).map_err(err)?;
         }
     }
@@ -532,10 +561,12 @@ fn push_marks(items: &mut Vec<(Swatch, String)>, fig: &Heatmap, missing: Option<
             format!("{} ({})", fig.dotted.1, points(fig.dotted.0.len())),
         ));
     }
-    if !fig.crossed.0.is_empty() {
-        items.push((
-            Swatch::Cross(RED),
-            format!("{} ({})", fig.crossed.1, points(fig.crossed.0.len())),
-        ));
+    for (marks, colour) in [(&fig.order_two, ORDER_TWO), (&fig.crossed, RED)] {
+        if !marks.0.is_empty() {
+            items.push((
+                Swatch::Cross(colour),
+                format!("{} ({})", marks.1, points(marks.0.len())),
+            ));
+        }
     }
 }
