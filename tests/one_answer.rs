@@ -195,8 +195,8 @@ fn solve_on_a_grown_local_map_equals_the_sweep() {
 
 /// The optimum of `solve --optimal` equals the optimal sweep's at grid points: a few
 /// spread over the grid, every node whose three-switch answer the lateral repair changed
-/// (its analysis is of the final answer, its children's of the tree value) and every child
-/// of one.
+/// (its analysis is of the final answer, its children's of the tree value), every child
+/// of one, and every point whose search ended short with a bunch of switchings read.
 #[test]
 fn solve_optimal_equals_the_optimal_sweep_at_grid_points() {
     let arm = Arm::paper().with_l(0.5).unwrap();
@@ -214,6 +214,19 @@ fn solve_optimal_equals_the_optimal_sweep_at_grid_points() {
     let mut picks = vec![1, 30, 100, 170, 250, 330, 400];
     picks.extend(&repaired);
     picks.extend((0..parents.len()).filter(|&k| parents[k].is_some_and(|p| repaired.contains(&p))));
+    // Every point that ends short with a bunch read (what the bunch approaches, e.g. an
+    // arc of order 2).
+    let read: Vec<usize> = (0..sw.points.len())
+        .filter(|&k| {
+            sw.points[k]
+                .optimal
+                .as_ref()
+                .and_then(|a| a.optimum.as_ref().ok())
+                .is_some_and(|o| o.bunch.is_some())
+        })
+        .collect();
+    assert!(!read.is_empty(), "no bunch read on the grid");
+    picks.extend(&read);
     picks.sort_unstable();
     picks.dedup();
     for k in picks {
@@ -231,6 +244,8 @@ fn solve_optimal_equals_the_optimal_sweep_at_grid_points() {
         assert_eq!(a.pmp.status, b.pmp.status);
         assert_eq!(oa.second_order.status, ob.second_order.status);
         assert_eq!(oa.short, ob.short);
+        assert_eq!(oa.bunch, ob.bunch, "point {k}");
+        assert_eq!(oa.note, ob.note, "point {k}");
         assert_eq!(a.extremals_found, b.extremals_found);
         assert!(a.extremals_found >= usize::from(oa.certificate.status.is_certified()));
     }
