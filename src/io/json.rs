@@ -140,7 +140,13 @@ pub fn optimum_json(o: &Optimum, scale: Option<Scale>) -> Value {
             .collect();
         v.as_object_mut().expect("object").insert(
             "seconds".into(),
-            json!({"T": o.t_final * sc.time, "M1_switches": f(o.switches(0)), "M2_switches": f(o.switches(1)), "singular_arcs": sec_arcs}),
+            json!({
+                "T": o.t_final * sc.time,
+                "M1_switches": f(o.switches(0)),
+                "M2_switches": f(o.switches(1)),
+                "singular_arcs": sec_arcs,
+                "bunch": o.bunch.as_ref().map(|b| json!({"from": b.from * sc.time, "to": b.to * sc.time})),
+            }),
         );
     }
     v
