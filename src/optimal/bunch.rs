@@ -12,9 +12,9 @@
 use super::certificate::Certificate;
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
-use super::singular::{cluster, flow, sigma_d4, singular_torque, z_options};
+use super::singular::{ZFlow, affine_root, cluster, sigma_d4, singular_torque, z_options};
 use crate::control::Relay;
-use crate::integrate::dop853::{self, Flow, Rhs};
+use crate::integrate::dop853::{self, Flow};
 use crate::integrate::{IntegrationError, Tolerance};
 use crate::model::dynamics::Scalar;
 use crate::model::{Arm, Endpoints};
@@ -143,25 +143,11 @@ impl Scalar for Apart {
 /// on `M_d`), and `B₄ = ∂σ_d''''/∂M_d`.
 fn order_two_torque(arm: &Arm, z: &[f64; 8], m: [f64; 2], d: usize) -> (f64, f64) {
     let za = z.map(Apart);
-    let at = |md: f64| {
+    affine_root(|md| {
         let mut mm = m;
         mm[d] = md;
         sigma_d4(arm, &za, &mm.map(Apart), d).0
-    };
-    let a = at(0.0);
-    let b = at(1.0) - a;
-    (-a / b, b)
-}
-
-struct Held<'a> {
-    arm: &'a Arm,
-    m: [f64; 2],
-}
-
-impl Rhs<8> for Held<'_> {
-    fn eval(&self, _t: f64, y: &[f64; 8], dy: &mut [f64; 8]) {
-        *dy = flow(self.arm, y, &self.m);
-    }
+    })
 }
 
 /// The bunch of switchings of the drive where the certificate `c` of `u` finds its
@@ -230,7 +216,7 @@ pub fn bunch(
     let (mut now, mut h) = (0.0, 0.0);
     let mut advance = |z: &mut [f64; 8], to: f64, m: [f64; 2]| -> Result<(), IntegrationError> {
         if to > now {
-            let rhs = Held { arm, m };
+            let rhs = ZFlow::held(arm, m);
             let end = dop853::integrate(
                 &rhs,
                 now,

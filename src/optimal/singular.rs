@@ -84,11 +84,17 @@ pub(super) fn sigma_d4<S: Scalar>(arm: &Arm, z: &[S; 8], m: &[S; 2], d: usize) -
 /// The singular torque of drive `d` at `z` (the other drive's torque in `m`) and the
 /// Kelley coefficient `B = ∂σ_d''/∂M_d`: `M_d = −A/B` from `σ_d'' = A + B M_d = 0`.
 pub(super) fn singular_torque(arm: &Arm, z: &[f64; 8], m: [f64; 2], d: usize) -> (f64, f64) {
-    let mut m0 = m;
-    m0[d] = 0.0;
-    let a = sigma_ddot(arm, z, &m0, d);
-    m0[d] = 1.0;
-    let b = sigma_ddot(arm, z, &m0, d) - a;
+    affine_root(|md| {
+        let mut m0 = m;
+        m0[d] = md;
+        sigma_ddot(arm, z, &m0, d)
+    })
+}
+
+/// `(−A/B, B)` of `g(M_d) = A + B·M_d`, from `g(0)` and `g(1)`.
+pub(super) fn affine_root(g: impl Fn(f64) -> f64) -> (f64, f64) {
+    let a = g(0.0);
+    let b = g(1.0) - a;
     (-a / b, b)
 }
 
@@ -255,7 +261,7 @@ impl Shape {
     }
 }
 
-struct ZFlow<'a> {
+pub(super) struct ZFlow<'a> {
     arm: &'a Arm,
     m: [Option<f64>; 2],
     d: usize,
@@ -277,6 +283,16 @@ pub(super) fn z_options(tol: Tolerance, h: f64) -> Options {
 }
 
 impl<'a> ZFlow<'a> {
+    /// The flow with both torques held at `m`.
+    pub(super) fn held(arm: &'a Arm, m: [f64; 2]) -> Self {
+        Self {
+            arm,
+            m: m.map(Some),
+            d: 0,
+            lim: f64::INFINITY,
+        }
+    }
+
     /// The flow of `shape` under the torques `m` (`None`: that drive's singular torque).
     fn of(arm: &'a Arm, shape: &Shape, m: [Option<f64>; 2]) -> Self {
         Self {

@@ -787,17 +787,17 @@ pub fn read_bunch(arm: &Arm, e: &Endpoints, best: &mut Optimum, opts: &OptimumOp
     let stop = best.note.clone().unwrap_or_else(|| "stopped".into());
     match bunch(arm, e, &best.control, &best.certificate, opts.tol) {
         Ok(None) => {}
-        Ok(Some(b)) if b.order == 2 => {
-            best.short = Some(ShortReason::OrderTwoArc);
-            best.note = Some(format!(
-                "{stop}; {}: a singular arc of order 2, whose junctions with bang arcs chatter \
-                 (Fuller); not solved (regionmap's singular arcs are of order 1)",
-                b.describe()
-            ));
-            best.bunch = Some(b);
-        }
         Ok(Some(b)) => {
-            best.note = Some(format!("{stop}; {}", b.describe()));
+            best.note = Some(if b.order == 2 {
+                best.short = Some(ShortReason::OrderTwoArc);
+                format!(
+                    "{stop}; {}: a singular arc of order 2, whose junctions with bang arcs \
+                     chatter (Fuller); not solved (regionmap's singular arcs are of order 1)",
+                    b.describe()
+                )
+            } else {
+                format!("{stop}; {}", b.describe())
+            });
             best.bunch = Some(b);
         }
         Err(err) => {

@@ -415,22 +415,16 @@ fn draw_overlays(chart: &mut Chart, fig: &Heatmap) -> Result<(), String> {
                 .map(|p| Circle::new((p[0], p[1]), 2, BLACK.filled())),
         )
         .map_err(err)?;
-    chart
-        .draw_series(
-            fig.crossed
-                .0
-                .iter()
-                .map(|p| Cross::new((p[0], p[1]), 5, RED.stroke_width(2))),
-        )
-        .map_err(err)?;
-    chart
-        .draw_series(
-            fig.order_two
-                .0
-                .iter()
-                .map(|p| Cross::new((p[0], p[1]), 5, ORDER_TWO.stroke_width(2))),
-        )
-        .map_err(err)?;
+    for (marks, colour) in [(&fig.crossed, RED), (&fig.order_two, ORDER_TWO)] {
+        chart
+            .draw_series(
+                marks
+                    .0
+                    .iter()
+                    .map(|p| Cross::new((p[0], p[1]), 5, colour.stroke_width(2))),
+            )
+            .map_err(err)?;
+    }
     let s = fig.boundary.start;
     chart
         .draw_series([
