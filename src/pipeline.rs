@@ -46,6 +46,9 @@ pub struct Options {
     pub extent: f64,
     /// Which three-switch solutions the optimum search starts from (`--starts`).
     pub starts: Starts,
+    /// Switchings the optimum search may go on to on an order-2 arc
+    /// ([`OptimumOptions::chatter_switches`], `--chatter-switchings`; default 80, 0: off).
+    pub chatter_switches: usize,
 }
 
 impl Default for Options {
@@ -56,6 +59,7 @@ impl Default for Options {
             grid: 101,
             extent: 2.0 * std::f64::consts::PI,
             starts: Starts::Faster,
+            chatter_switches: crate::optimal::CHATTER_SWITCHES,
         }
     }
 }
@@ -78,6 +82,7 @@ impl Options {
             "must be between 0 and 1000",
         )?;
         count_in_range("grid", self.grid, 2, 2001, "must be between 2 and 2001")?;
+        crate::optimal::chatter_switches_in_range(self.chatter_switches)?;
         in_range(
             "extent",
             self.extent,
@@ -196,6 +201,20 @@ impl ProblemBuilder {
     /// Sets which three-switch solutions the optimum search starts from.
     pub fn starts(mut self, starts: Starts) -> Self {
         self.options.starts = starts;
+        self
+    }
+
+    /// Sets how many switchings the optimum search may go on to on an order-2 arc
+    /// (default [`crate::optimal::CHATTER_SWITCHES`]; 0: off, else 14 to 120).
+    ///
+    /// ```
+    /// use regionmap::pipeline::Problem;
+    /// assert!(Problem::builder().chatter_switches(40).build().is_ok());
+    /// let err = Problem::builder().chatter_switches(12).build().unwrap_err();
+    /// assert!(err.to_string().contains("chatter_switches"));
+    /// ```
+    pub fn chatter_switches(mut self, n: usize) -> Self {
+        self.options.chatter_switches = n;
         self
     }
 
@@ -406,6 +425,7 @@ impl Problem {
     pub fn optimum_options(&self) -> OptimumOptions {
         OptimumOptions {
             starts: self.options.starts,
+            chatter_switches: self.options.chatter_switches,
             ..OptimumOptions::at_tol(self.tolerance())
         }
     }

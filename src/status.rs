@@ -184,7 +184,8 @@ named_enum! {
         NegligibleGain = "negligible_gain",
         /// The needle budget (`max_needles`) ran out.
         MaxNeedles = "max_needles",
-        /// Another needle would make more than `MAX_SWITCHES` switchings.
+        /// Another needle would make more than `MAX_SWITCHES` switchings (on an arc of
+        /// order 2, more than `chatter_switches`).
         MaxSwitchings = "max_switchings",
         /// No needle (down to 1e-5 T wide) could be inserted with the end conditions
         /// restored.
@@ -195,8 +196,9 @@ named_enum! {
         /// The switchings bunch where a singular arc of *order 2* lies (`∂σ_d''/∂M_d`
         /// vanishes, `∂σ_d''''/∂M_d < 0`, its torque inside the bounds): its junctions
         /// with bang arcs chatter (Fuller), which neither relay controls nor regionmap's
-        /// singular arcs (order 1) represent. Set in place of the reason the search
-        /// stopped on (named in the note).
+        /// singular arcs (order 1) represent, and no relay with up to `chatter_switches`
+        /// switchings met the certificate's tolerance. Set in place of the reason the
+        /// search stopped on (named in the note).
         OrderTwoArc = "order2_singular_arc",
     }
 }

@@ -100,8 +100,8 @@ fn params_give_consistently_scaled_seconds() {
     assert!((t - 6.789).abs() < 5e-4);
     let t1 = v["seconds"]["t1"].as_f64().unwrap();
     assert!((t1 - 1.073485 * 10f64.sqrt()).abs() < 2e-6);
-    // The optimum's bunch of switchings (an order-2 arc of M2 at this target) in seconds
-    // too: the same √10.
+    // The optimum's bunch of switchings (an order-2 arc of M2 at this target, approached
+    // by a relay certified within tolerance, or ending short) in seconds too: the same √10.
     let out = run(&[
         "solve",
         "--target=-5.918248,-3.497326",
@@ -112,7 +112,7 @@ fn params_give_consistently_scaled_seconds() {
     ]);
     assert!(out.status.success());
     let o = &json(&out)["optimal"];
-    assert_eq!(o["short_reason"], "order2_singular_arc");
+    assert_eq!(o["bunch"]["order"], 2, "{o}");
     for k in ["from", "to"] {
         let (t, ts) = (
             o["bunch"][k].as_f64().unwrap(),

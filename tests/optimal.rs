@@ -377,16 +377,6 @@ fn the_costate_sign_is_fixed_by_h_nonnegative() {
 }
 
 /// The l = 0.5 problem on the 61×61 lattice (the grid of the coverage figures).
-fn l05_grid61() -> (Arm, regionmap::pipeline::Problem) {
-    let arm = Arm::paper().with_l(0.5).unwrap();
-    let problem = regionmap::pipeline::Problem::builder()
-        .arm(arm)
-        .grid(61)
-        .build()
-        .unwrap();
-    (arm, problem)
-}
-
 #[test]
 fn a_neighbours_singular_extremal_certifies_where_the_chain_ends_short() {
     // l = 0.5 on the 61×61 grid, (−1.466077, 2.094395): the chain of parents brings a
@@ -394,7 +384,7 @@ fn a_neighbours_singular_extremal_certifies_where_the_chain_ends_short() {
     // lateral repair continues a neighbour's singular extremal of M1 to it. It must be
     // certified, meet the end conditions on re-simulation, and beat every relay control
     // the search found (a singular arc is their limit).
-    let (arm, problem) = l05_grid61();
+    let (arm, problem) = common::l05_grid61(regionmap::optimal::CHATTER_SWITCHES);
     let target = [-1.4660765716752369, 2.0943951023931953];
     let t = problem.solve_optimal(target).unwrap();
     let o = t.analysis.unwrap().optimum.unwrap();
@@ -421,7 +411,9 @@ fn where_the_search_ends_short_it_says_why_and_the_reason_is_true() {
     // l = 0.5 on the 61×61 grid: (−2.513274, −5.654867) ends with M2's switchings bunching
     // up towards T (the pattern of a singular arc); (1, 2) is certified.
     use regionmap::status::ShortReason;
-    let (arm, problem) = l05_grid61();
+    // The search as it stops at 12 switchings (going on along the order-2 arc it
+    // certifies a relay within tolerance there: tests/chatter.rs).
+    let (arm, problem) = common::l05_grid61(0);
     let opts = regionmap::optimal::OptimumOptions::default();
     let short = problem
         .solve_optimal([-2.5132741228718345, -5.654866776461628])

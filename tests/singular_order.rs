@@ -17,34 +17,13 @@
 //!   derivatives; regionmap must not call it order 2, and its order-1 torques must agree.
 
 use regionmap::control::Relay;
-use regionmap::model::dynamics::{costate_rhs, rhs, switching_function};
+use regionmap::model::dynamics::switching_function;
 use regionmap::model::{Arm, Endpoints};
 use regionmap::status::ShortReason;
 
-type Z = [f64; 8];
+mod common;
 
-fn flow(arm: &Arm, z: &Z, m: [f64; 2]) -> Z {
-    let (x, lam) = ([z[0], z[1], z[2], z[3]], [z[4], z[5], z[6], z[7]]);
-    let f = rhs(arm, &x, &m);
-    let g = costate_rhs(arm, &x, &lam, &m);
-    [f[0], f[1], f[2], f[3], g[0], g[1], g[2], g[3]]
-}
-
-/// `z` carried by the flow with torques `m` for a time `dt` (either sign), RK4.
-fn advance(arm: &Arm, z: &Z, m: [f64; 2], dt: f64) -> Z {
-    let n = ((dt.abs() / 1e-4).ceil() as usize).max(1);
-    let h = dt / n as f64;
-    let add = |a: &Z, b: &Z, s: f64| -> Z { std::array::from_fn(|i| a[i] + s * b[i]) };
-    let mut z = *z;
-    for _ in 0..n {
-        let k1 = flow(arm, &z, m);
-        let k2 = flow(arm, &add(&z, &k1, h / 2.0), m);
-        let k3 = flow(arm, &add(&z, &k2, h / 2.0), m);
-        let k4 = flow(arm, &add(&z, &k3, h), m);
-        z = std::array::from_fn(|i| z[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
-    }
-    z
-}
+use common::{Z, costate_advance as advance};
 
 fn sigma(arm: &Arm, z: &Z, d: usize) -> f64 {
     switching_function(arm, &[z[0], z[1], z[2], z[3]], &[z[4], z[5], z[6], z[7]], d)
@@ -97,13 +76,11 @@ fn probe(
     out
 }
 
-fn optimum(l: f64, target: [f64; 2]) -> (Arm, Endpoints, regionmap::optimal::Optimum) {
-    let arm = Arm::paper().with_l(l).unwrap();
-    let problem = regionmap::pipeline::Problem::builder()
-        .arm(arm)
-        .grid(61)
-        .build()
-        .unwrap();
+/// The optimum at `target`, l = 0.5, 61×61 lattice.
+fn optimum(target: [f64; 2]) -> (Arm, Endpoints, regionmap::optimal::Optimum) {
+    // The relay search as it stops at 12 switchings (without going on along an order-2
+    // arc: tests/chatter.rs), whose bunches are read here.
+    let (arm, problem) = common::l05_grid61(0);
     let o = problem
         .solve_optimal(target)
         .unwrap()
@@ -116,7 +93,7 @@ fn optimum(l: f64, target: [f64; 2]) -> (Arm, Endpoints, regionmap::optimal::Opt
 
 #[test]
 fn the_order_1_torque_at_an_m1_bunch_lies_in_the_computed_singular_arc() {
-    let (arm, e, o) = optimum(0.5, [1.0, -3.0]);
+    let (arm, e, o) = optimum([1.0, -3.0]);
     let arc = &o
         .singular
         .as_ref()
@@ -147,7 +124,7 @@ fn the_order_1_torque_at_an_m1_bunch_lies_in_the_computed_singular_arc() {
 
 #[test]
 fn an_m2_bunch_up_to_t_approaches_a_singular_arc_of_order_2() {
-    let (arm, e, o) = optimum(0.5, [-2.5132741228718345, -5.654866776461628]);
+    let (arm, e, o) = optimum([-2.5132741228718345, -5.654866776461628]);
     assert!(!o.certificate.status.is_certified(), "{:?}", o.note);
     let u = &o.control;
     let sw = u.switches(1);
@@ -213,7 +190,7 @@ fn an_m1_bunch_of_order_1_is_not_called_order_2_and_mirrors() {
     // l = 0.5, (1.047198, −2.303835): M1's switchings bunch up to T; the order-1 torque
     // leaves the bound ±2 there, so regionmap's order-1 solver finds no arc.
     let target = [1.0471975511965976, -2.3038346126325147];
-    let (arm, e, o) = optimum(0.5, target);
+    let (arm, e, o) = optimum(target);
     assert_eq!(o.short, Some(ShortReason::MaxSwitchings), "{:?}", o.note);
     let b = o.bunch.clone().expect("the bunch");
     assert_eq!((b.drive, b.order), (1, 1));
@@ -226,7 +203,7 @@ fn an_m1_bunch_of_order_1_is_not_called_order_2_and_mirrors() {
     }
     agrees(b.order_one_torque_range, inner.iter().map(|r| r[2]));
     // The central symmetry: the mirrored target, the mirrored bunch.
-    let (_, _, m) = optimum(0.5, [-target[0], -target[1]]);
+    let (_, _, m) = optimum([-target[0], -target[1]]);
     let mb = m.bunch.expect("the mirrored bunch");
     assert_eq!((mb.drive, mb.order, mb.samples), (1, 1, b.samples));
     let [lo, hi] = b.order_one_torque_range;

@@ -228,7 +228,7 @@ pub fn optimal_t(t: &crate::pipeline::TargetAnswer) -> Result<f64, CliError> {
 
 /// The validated problem of the model and grid options (the params file read once).
 pub fn problem(m: &ModelArgs, g: &GridArgs, max_iter: usize) -> Result<Problem, CliError> {
-    problem_with(m, g, max_iter, StartsArg::Faster)
+    problem_with(m, g, max_iter, SearchArgs::default())
 }
 
 /// Which three-switch solutions the optimum search starts from (`--starts`).
@@ -241,22 +241,70 @@ pub enum StartsArg {
     All,
 }
 
-/// [`problem`] with the optimum search's `starts`.
+/// The optimum search's options, shared by `solve` and `sweep` (both need --optimal).
+#[derive(Debug, Clone, Copy, clap::Args)]
+pub struct SearchArgs {
+    /// With --optimal: which three-switch solutions the search starts from at each node,
+    /// `faster` (than the best certified optimum so far; the default) or `all` (about 5×
+    /// the time, the most thorough answer).
+    #[arg(long, value_enum, default_value_t = StartsArg::Faster)]
+    pub starts: StartsArg,
+    /// With --optimal: where the relay search would end short on a singular arc of order 2
+    /// (`order2_singular_arc`), go on with needles up to N switchings in all (14 to 120;
+    /// 0 stops at 12). Such relays approach the arc's chattering optimum from above and
+    /// are certified where they meet the certificate's tolerance (their `bunch` and note
+    /// say what they approximate); seconds per such target.
+    #[arg(long, value_name = "N", value_parser = number::<usize>,
+          default_value_t = crate::optimal::CHATTER_SWITCHES)]
+    pub chatter_switchings: usize,
+}
+
+impl Default for SearchArgs {
+    fn default() -> Self {
+        Self {
+            starts: StartsArg::Faster,
+            chatter_switchings: crate::optimal::CHATTER_SWITCHES,
+        }
+    }
+}
+
+impl SearchArgs {
+    /// Each option set away from its default needs --optimal.
+    pub fn check(&self, optimal: bool) -> Result<(), CliError> {
+        if optimal {
+            return Ok(());
+        }
+        if self.starts != StartsArg::Faster {
+            return Err(CliError::usage(
+                "--starts: needs --optimal (it chooses where the optimum search starts)",
+            ));
+        }
+        if self.chatter_switchings != crate::optimal::CHATTER_SWITCHES {
+            return Err(CliError::usage(
+                "--chatter-switchings: needs --optimal (it extends the optimum search)",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// [`problem`] with the optimum search's options.
 pub fn problem_with(
     m: &ModelArgs,
     g: &GridArgs,
     max_iter: usize,
-    starts: StartsArg,
+    search: SearchArgs,
 ) -> Result<Problem, CliError> {
     let options = Options {
         tol: m.tol,
         max_iter,
         grid: g.grid,
         extent: g.extent,
-        starts: match starts {
+        starts: match search.starts {
             StartsArg::Faster => crate::optimal::Starts::Faster,
             StartsArg::All => crate::optimal::Starts::All,
         },
+        chatter_switches: search.chatter_switchings,
     };
     let builder = Problem::builder().start(m.from).options(options);
     let builder = match &m.params {

@@ -2,7 +2,7 @@
 
 use clap::Args;
 
-use super::args::{GridArgs, ModelArgs, StartsArg, answer, number, parse_pair, problem_with};
+use super::args::{GridArgs, ModelArgs, SearchArgs, answer, number, parse_pair, problem_with};
 use super::text::{describe, describe_analysis};
 use super::{CliError, EXIT_NO_SOLUTION};
 use crate::io;
@@ -29,11 +29,9 @@ pub struct SolveArgs {
     /// verdicts.
     #[arg(long)]
     pub optimal: bool,
-    /// With --optimal: which three-switch solutions the search starts from at each node,
-    /// `faster` (than the best certified optimum so far; the default) or `all` (about 5×
-    /// the time, the most thorough answer).
-    #[arg(long, value_enum, default_value_t = StartsArg::Faster)]
-    pub starts: StartsArg,
+    /// The optimum search.
+    #[command(flatten)]
+    pub search: SearchArgs,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -41,18 +39,14 @@ pub struct SolveArgs {
 
 /// Runs `solve`.
 pub fn run(a: &SolveArgs) -> Result<u8, CliError> {
-    let p = problem_with(&a.model, &a.grid, a.max_iter, a.starts)?;
+    let p = problem_with(&a.model, &a.grid, a.max_iter, a.search)?;
     if a.max_iter > 1000 {
         return Err(CliError::usage(format!(
             "--max-iter = {}: must be at most 1000",
             a.max_iter
         )));
     }
-    if a.starts != StartsArg::Faster && !a.optimal {
-        return Err(CliError::usage(
-            "--starts: needs --optimal (it chooses where the optimum search starts)",
-        ));
-    }
+    a.search.check(a.optimal)?;
     let t = answer(&p, a.target, a.optimal)?;
     if a.json {
         let v = io::answer_json(&p, &t);

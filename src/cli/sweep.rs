@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::args::{AngleFigureArgs, GridArgs, ModelArgs, StartsArg, problem_with};
+use super::args::{AngleFigureArgs, GridArgs, ModelArgs, SearchArgs, problem_with};
 use super::files::{Outputs, render_error};
 use super::progress::Bars;
 use super::text::{optimal_summary, summary};
@@ -53,11 +53,9 @@ pub struct SweepArgs {
     /// T_opt_short_reason).
     #[arg(long)]
     pub optimal: bool,
-    /// With --optimal: which three-switch solutions the search starts from at each node,
-    /// `faster` (than the best certified optimum so far; the default) or `all` (about 5×
-    /// the time).
-    #[arg(long, value_enum, default_value_t = StartsArg::Faster)]
-    pub starts: StartsArg,
+    /// The optimum search.
+    #[command(flatten)]
+    pub search: SearchArgs,
     /// The grid.
     #[command(flatten)]
     pub grid: GridArgs,
@@ -72,7 +70,7 @@ pub struct SweepArgs {
 /// Runs `sweep`.
 pub fn run(a: &SweepArgs) -> Result<u8, CliError> {
     let clock = std::time::Instant::now();
-    let p = problem_with(&a.model, &a.grid, 60, a.starts)?;
+    let p = problem_with(&a.model, &a.grid, 60, a.search)?;
     let mut outputs = Outputs::new();
     outputs.plan("--csv", &a.csv)?;
     let format = match &a.out {
@@ -88,11 +86,7 @@ pub fn run(a: &SweepArgs) -> Result<u8, CliError> {
             "--color-by: there is no map to colour without --out",
         ));
     }
-    if a.starts != StartsArg::Faster && !a.optimal {
-        return Err(CliError::usage(
-            "--starts: needs --optimal (it chooses where the optimum search starts)",
-        ));
-    }
+    a.search.check(a.optimal)?;
     if color_by != ColorBy::T && !a.optimal {
         return Err(CliError::usage(format!(
             "--color-by {}: needs --optimal (only T is known without it)",

@@ -17,7 +17,10 @@ mod switching;
 
 pub use bunch::{Bunch, ORDER_TWO_RTOL, bunch};
 pub use certificate::{Certificate, CostateSample, PmpStatus, certify, normalized};
-pub use options::{CertifyOptions, OptimumOptions, Starts};
+pub(crate) use options::chatter_switches_in_range;
+pub use options::{
+    CHATTER_SWITCHES, CHATTER_SWITCHES_RANGE, CertifyOptions, OptimumOptions, Starts,
+};
 pub use second_order::{EIGEN_TOL, STRICT_MARGIN, SecondOrder, second_order, strict_bang_bang};
 pub use singular::{
     SingularArc, SingularControl, SingularSolution, continued_singular, singular_extremal,

@@ -93,6 +93,35 @@ pub struct OptimumOptions {
     pub certify: CertifyOptions,
     /// Which three-switch solutions the global search starts from.
     pub starts: Starts,
+    /// Where the relay search would end short on a singular arc of order 2 (its
+    /// switchings bunch, [`super::bunch()`]), it goes on with needles up to this many
+    /// switchings in all, as long as one gains at all (tried at up to 4 sites of
+    /// violation each time); `0` stops it at [`super::MAX_SWITCHES`]. Default
+    /// [`CHATTER_SWITCHES`]. Relays with more switchings approach the arc's chattering
+    /// optimum from above and may meet the certificate's tolerance.
+    pub chatter_switches: usize,
+}
+
+/// The fewest and most switchings [`OptimumOptions::chatter_switches`] may ask for.
+pub const CHATTER_SWITCHES_RANGE: (usize, usize) = (14, 120);
+
+/// The default of [`OptimumOptions::chatter_switches`]: enough for every order-2 arc of
+/// the paper's arm at l = 0.5 on a 61×61 grid (the most a certified one needed there: 57).
+pub const CHATTER_SWITCHES: usize = 80;
+
+/// The rule of [`OptimumOptions::chatter_switches`]: 0 (off) or within
+/// [`CHATTER_SWITCHES_RANGE`].
+pub(crate) fn chatter_switches_in_range(n: usize) -> Result<(), OptionError> {
+    let (lo, hi) = CHATTER_SWITCHES_RANGE;
+    if n == 0 || (lo..=hi).contains(&n) {
+        Ok(())
+    } else {
+        Err(OptionError::new(
+            "chatter_switches",
+            n,
+            "must be 0 (off) or between 14 and 120",
+        ))
+    }
 }
 
 impl Default for OptimumOptions {
@@ -104,6 +133,7 @@ impl Default for OptimumOptions {
             max_iter: 80,
             certify: CertifyOptions::default(),
             starts: Starts::Faster,
+            chatter_switches: CHATTER_SWITCHES,
         }
     }
 }
@@ -153,6 +183,7 @@ impl OptimumOptions {
             10_000,
             "must be between 1 and 10000",
         )?;
+        chatter_switches_in_range(self.chatter_switches)?;
         self.certify.validate()
     }
 }

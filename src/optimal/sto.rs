@@ -629,7 +629,11 @@ fn search_from(
     let start = normalized(&point.0.relay());
     let mut best: Option<Optimum> = None;
     let settled = |o: &Optimum| o.settled(opts);
-    for needles in 0..=opts.max_needles {
+    // Limits of the search; raised once, where it would end short on an order-2 arc.
+    let mut limits = Limits::default_for(opts);
+    let (mut needles, mut tried) = (0, 0);
+    let sites = |o: &Optimum| needle_sites(&o.control, &o.certificate);
+    loop {
         let (found, it) = optimise_structure(arm, e, point, opts)?;
         iterations += it;
         // Arcs far shorter than the motion that cost nothing to drop are round-off; the
@@ -663,8 +667,30 @@ fn search_from(
         // Stop when certified, out of needles, or when a needle bought (next to) nothing:
         // ever smaller gains from ever more switches mark a singular arc, where relay
         // controls only approach the optimum.
-        let negligible = needles > 0 && !(usable && gain > 1e-8 * best.t_final);
-        if settled(best) || needles == opts.max_needles || negligible {
+        let switches = best.control.switch_counts().iter().sum::<usize>();
+        let gained = |l: &Limits| usable && gain > l.min_gain * best.t_final;
+        let mut negligible = needles > 0 && !gained(&limits);
+        let done = |l: &Limits, negligible: bool| {
+            needles >= l.needles || negligible || switches + 2 > l.switches
+        };
+        if !settled(best) && done(&limits, negligible) && limits.may_chatter(opts) {
+            if order_two_bunch(arm, e, best, opts) {
+                limits = Limits::chattering(opts);
+                negligible = needles > 0 && !gained(&limits);
+            } else {
+                limits.chatter_read = true;
+            }
+        }
+        // On an order-2 arc, a needle that gains nothing is tried at the next site.
+        if limits.sites > 1 {
+            if needles > 0 && gained(&limits) {
+                tried = 0;
+            } else if negligible && tried + 1 < limits.sites.min(sites(best).len()) {
+                tried += 1;
+                negligible = false;
+            }
+        }
+        if settled(best) || needles >= limits.needles || negligible {
             if !settled(best) {
                 let (d, t) = best.certificate.violation_at.unwrap_or((0, 0.0));
                 best.short = Some(if negligible {
@@ -686,14 +712,19 @@ fn search_from(
         }
         // A needle where the maximum principle is violated most; narrower if the end
         // conditions cannot be restored after it.
-        let Some((drive, t)) = best.certificate.violation_at else {
+        let site = if limits.sites > 1 {
+            sites(best).get(tried).copied()
+        } else {
+            best.certificate.violation_at
+        };
+        let Some((drive, t)) = site else {
             best.short = Some(ShortReason::Unlocated);
             best.note = Some("stopped: the certificate names no time for a needle".into());
             break;
         };
-        if best.control.switch_counts().iter().sum::<usize>() + 2 > MAX_SWITCHES {
+        if switches + 2 > limits.switches {
             best.short = Some(ShortReason::MaxSwitchings);
-            best.note = Some(format!("stopped: more than {MAX_SWITCHES} switchings"));
+            best.note = Some(format!("stopped: more than {} switchings", limits.switches));
             break;
         }
         let mut next = None;
@@ -712,6 +743,7 @@ fn search_from(
             break;
         };
         point = p;
+        needles += 1;
     }
     let mut best = best.expect("the loop runs at least once");
     best.iterations = iterations;
@@ -762,9 +794,11 @@ fn try_singular(arm: &Arm, e: &Endpoints, best: &mut Optimum, opts: &OptimumOpti
 /// Where the search of `best` ended short with switchings bunching up (no singular
 /// extremal in their place): reads what they approach ([`bunch`]) into `best.bunch`, adds
 /// it to the note, and names an arc of order 2 as the reason
-/// ([`ShortReason::OrderTwoArc`]). The pipeline applies it to every final answer (the
-/// sweep's and `solve`'s alike) and [`super::analyse`] to its own; [`optimize`] leaves it
-/// to the caller. Nothing else of `best` changes.
+/// ([`ShortReason::OrderTwoArc`]). Where `best` is a certified relay whose switchings
+/// bunch on an arc of order 2 (within the certificate's tolerance, it approximates that
+/// arc's chattering optimum), the bunch and the note say so. The pipeline applies it to
+/// every final answer (the sweep's and `solve`'s alike) and [`super::analyse`] to its
+/// own; [`optimize`] leaves it to the caller. Nothing else of `best` changes.
 ///
 /// ```
 /// use regionmap::{model::{Arm, Endpoints}, optimal, pipeline::Problem};
@@ -773,16 +807,27 @@ fn try_singular(arm: &Arm, e: &Endpoints, best: &mut Optimum, opts: &OptimumOpti
 /// let t = Problem::builder().arm(arm).grid(61).build().unwrap().solve(e.target).unwrap();
 /// let best = t.answer.best().cloned().unwrap();
 /// let u = best.mode.relay(&arm, best.times).unwrap();
-/// let opts = optimal::OptimumOptions::default();
-/// let mut o = optimal::optimize(&arm, &e, &u, &opts).unwrap();
+/// // Stopped at 12 switchings: short, on an arc of order 2.
+/// let stop = optimal::OptimumOptions { chatter_switches: 0, ..Default::default() };
+/// let mut o = optimal::optimize(&arm, &e, &u, &stop).unwrap();
 /// assert!(o.bunch.is_none());
-/// optimal::read_bunch(&arm, &e, &mut o, &opts);
+/// optimal::read_bunch(&arm, &e, &mut o, &stop);
 /// assert_eq!(o.bunch.as_ref().map(|b| (b.drive, b.order)), Some((2, 2)));
 /// assert_eq!(o.short, Some(regionmap::status::ShortReason::OrderTwoArc));
+/// // Going on along the arc (the default): a relay within the certificate's tolerance,
+/// // read as what it approximates.
+/// let opts = optimal::OptimumOptions::default();
+/// let mut o = optimal::optimize(&arm, &e, &u, &opts).unwrap();
+/// optimal::read_bunch(&arm, &e, &mut o, &opts);
+/// assert!(o.certificate.status.is_certified());
+/// assert_eq!(o.bunch.as_ref().map(|b| (b.drive, b.order)), Some((2, 2)));
 /// ```
 pub fn read_bunch(arm: &Arm, e: &Endpoints, best: &mut Optimum, opts: &OptimumOptions) {
-    if best.settled(opts) || best.singular.is_some() || best.bunch.is_some() {
+    if best.singular.is_some() || best.bunch.is_some() {
         return;
+    }
+    if best.settled(opts) {
+        return read_certified_bunch(arm, e, best, opts);
     }
     let stop = best.note.clone().unwrap_or_else(|| "stopped".into());
     match bunch(arm, e, &best.control, &best.certificate, opts.tol) {
@@ -808,6 +853,34 @@ pub fn read_bunch(arm: &Arm, e: &Endpoints, best: &mut Optimum, opts: &OptimumOp
     }
 }
 
+/// [`read_bunch`] of a certified relay: where its switchings bunch on a singular arc of
+/// order 2 (it meets the certificate's tolerance as an approximation of that arc's
+/// chattering optimum), the bunch and a note say so; nothing else changes.
+fn read_certified_bunch(arm: &Arm, e: &Endpoints, best: &mut Optimum, opts: &OptimumOptions) {
+    if best.certificate.violation_at.is_none() {
+        return;
+    }
+    let Ok(Some(b)) = bunch(arm, e, &best.control, &best.certificate, opts.tol) else {
+        return;
+    };
+    if b.order != 2 {
+        return;
+    }
+    let read = format!(
+        "an extremal within the certificate's tolerance (largest wrong-sign σ {:.1e}) whose {} \
+         switchings approximate a singular arc of order 2; {}; its junctions with bang arcs \
+         chatter (Fuller), so no relay attains that arc's optimum, and T bounds it from above",
+        best.certificate.max_violation,
+        best.control.switch_counts().iter().sum::<usize>(),
+        b.describe()
+    );
+    best.note = Some(match best.note.take() {
+        Some(n) => format!("{n}; {read}"),
+        None => read,
+    });
+    best.bunch = Some(b);
+}
+
 /// Reports the singular extremal `s` as `best`'s optimum (its relay control stays, as the
 /// best relay approach).
 fn attach_singular(best: &mut Optimum, s: SingularSolution) {
@@ -829,8 +902,94 @@ fn attach_singular(best: &mut Optimum, s: SingularSolution) {
     best.singular = Some(s);
 }
 
-/// Largest total number of switchings the search builds (beyond it, it stops).
+/// Largest total number of switchings the search builds (beyond it, it stops), unless
+/// [`OptimumOptions::chatter_switches`] raises it on an order-2 arc.
 pub const MAX_SWITCHES: usize = 12;
+
+/// Smallest relative gain in T of a needle before the search calls further gains
+/// negligible, and on an order-2 arc with [`OptimumOptions::chatter_switches`] set.
+const MIN_GAIN: f64 = 1e-8;
+const CHATTER_MIN_GAIN: f64 = 1e-12;
+
+/// How far the needle search goes: needles, switchings, the smallest gain it goes on for.
+struct Limits {
+    needles: usize,
+    switches: usize,
+    min_gain: f64,
+    /// The bunch was read (or the limits raised): not to be read again.
+    chatter_read: bool,
+    /// How many sites of violation ([`needle_sites`]) a needle is tried at before a
+    /// needle that gains nothing ends the search.
+    sites: usize,
+}
+
+/// Sites a needle is tried at on an order-2 arc, one after the other while none gains.
+const CHATTER_SITES: usize = 4;
+
+/// The largest wrong-sign σ_d on every arc of every drive (away from its switchings, as
+/// the certificate reads it), largest first: `(drive, t)`, drive 1 or 2.
+fn needle_sites(u: &Relay, c: &Certificate) -> Vec<(usize, f64)> {
+    let w = 1e-9 + 1e-6 * u.t_final();
+    let mut best: Vec<(f64, usize, f64)> = Vec::new();
+    for d in 0..2 {
+        let sw = u.switches(d);
+        let mut arc = usize::MAX;
+        for s in &c.samples {
+            if sw.iter().any(|&st| (st - s.t).abs() <= w) {
+                continue;
+            }
+            let wrong = -s.sigma[d] * s.m[d].signum();
+            if wrong <= 0.0 {
+                continue;
+            }
+            let k = sw.partition_point(|&st| st < s.t);
+            if k != arc || best.is_empty() {
+                best.push((wrong, d + 1, s.t));
+                arc = k;
+            } else if let Some(last) = best.last_mut().filter(|l| wrong > l.0) {
+                *last = (wrong, d + 1, s.t);
+            }
+        }
+    }
+    best.sort_by(|a, b| b.0.total_cmp(&a.0));
+    best.into_iter().map(|(_, d, t)| (d, t)).collect()
+}
+
+impl Limits {
+    fn default_for(opts: &OptimumOptions) -> Self {
+        Self {
+            needles: opts.max_needles,
+            switches: MAX_SWITCHES,
+            min_gain: MIN_GAIN,
+            chatter_read: false,
+            sites: 1,
+        }
+    }
+
+    /// On an order-2 arc: needles enough for `chatter_switches`, any gain above round-off.
+    fn chattering(opts: &OptimumOptions) -> Self {
+        Self {
+            needles: opts.max_needles + opts.chatter_switches.div_ceil(2),
+            switches: opts.chatter_switches,
+            min_gain: CHATTER_MIN_GAIN,
+            chatter_read: true,
+            sites: CHATTER_SITES,
+        }
+    }
+
+    /// Whether the limits may still be raised: asked for, needles allowed, not yet read.
+    fn may_chatter(&self, opts: &OptimumOptions) -> bool {
+        opts.chatter_switches > MAX_SWITCHES && opts.max_needles > 0 && !self.chatter_read
+    }
+}
+
+/// Whether `best`'s switchings bunch on a singular arc of order 2 ([`bunch()`]).
+fn order_two_bunch(arm: &Arm, e: &Endpoints, best: &Optimum, opts: &OptimumOptions) -> bool {
+    matches!(
+        bunch(arm, e, &best.control, &best.certificate, opts.tol),
+        Ok(Some(b)) if b.order == 2
+    )
+}
 
 #[cfg(test)]
 mod tests {

@@ -116,6 +116,10 @@ pub struct Heatmap<'a> {
     pub order_two: (Vec<[f64; 2]>, String),
     /// Points dotted (e.g. an optimum with a singular arc), and their legend text.
     pub dotted: (Vec<[f64; 2]>, String),
+    /// Points dotted in magenta (a certified relay whose switchings bunch on a singular
+    /// arc of order 2: it approximates that arc's chattering optimum), and their legend
+    /// text.
+    pub chattering: (Vec<[f64; 2]>, String),
     /// How the angle axes are ticked.
     pub ticks: Ticks,
 }
@@ -132,15 +136,19 @@ fn title_of(ms: &MapSweep, what: &str) -> String {
 }
 
 /// Solved points (other than the start) whose optimum is missing or not certified: those
-/// ending short on a singular arc of order 2, and the others, with their legend texts.
-fn uncertified(ms: &MapSweep) -> [(Vec<[f64; 2]>, String); 2] {
-    let (mut order_two, mut other) = (Vec::new(), Vec::new());
+/// ending short on a singular arc of order 2, and the others; then the certified relays
+/// that approximate an arc of order 2; with their legend texts.
+fn uncertified(ms: &MapSweep) -> [(Vec<[f64; 2]>, String); 3] {
+    let (mut order_two, mut other, mut chattering) = (Vec::new(), Vec::new(), Vec::new());
     for p in &ms.sweep.points {
         if !p.t_three_switch().is_some_and(|t| t > 0.0) {
             continue;
         }
         let o = p.optimal.as_ref().and_then(|a| a.optimum.as_ref().ok());
         if o.is_some_and(|o| o.certificate.status.is_certified()) {
+            if o.is_some_and(|o| o.bunch.as_ref().is_some_and(|b| b.order == 2)) {
+                chattering.push(p.phi);
+            }
             continue;
         }
         if o.is_some_and(|o| o.short == Some(ShortReason::OrderTwoArc)) {
@@ -152,6 +160,7 @@ fn uncertified(ms: &MapSweep) -> [(Vec<[f64; 2]>, String); 2] {
     [
         (order_two, "not certified, order-2 arc (chattering)".into()),
         (other, "optimum not certified".into()),
+        (chattering, "relay approaching an order-2 arc".into()),
     ]
 }
 
@@ -176,6 +185,7 @@ impl<'a> Heatmap<'a> {
             crossed: (Vec::new(), String::new()),
             order_two: (Vec::new(), String::new()),
             dotted: (Vec::new(), String::new()),
+            chattering: (Vec::new(), String::new()),
             ticks: Ticks::Pi,
         }
     }
@@ -218,7 +228,7 @@ impl<'a> Heatmap<'a> {
             bar,
             "no optimum",
         );
-        [m.order_two, m.crossed] = uncertified(ms);
+        [m.order_two, m.crossed, m.chattering] = uncertified(ms);
         m
     }
 
@@ -238,7 +248,7 @@ impl<'a> Heatmap<'a> {
             "T/T_opt − 1, %",
             "no optimum",
         );
-        [m.order_two, m.crossed] = uncertified(ms);
+        [m.order_two, m.crossed, m.chattering] = uncertified(ms);
         m
     }
 
@@ -305,7 +315,7 @@ impl<'a> Heatmap<'a> {
             .filter(|(_, s)| s.as_ref().is_some_and(Structure::has_singular_arc))
             .map(|(p, _)| p.phi)
             .collect();
-        let [order_two, crossed] = uncertified(ms);
+        let [order_two, crossed, chattering] = uncertified(ms);
         Heatmap {
             lattice: ms.sweep.lattice,
             fill: Fill::Classes { classes, names },
@@ -315,6 +325,7 @@ impl<'a> Heatmap<'a> {
             crossed,
             order_two,
             dotted: (dotted, "with a singular arc".into()),
+            chattering,
             ticks: Ticks::Pi,
         }
     }
@@ -392,7 +403,8 @@ fn draw_cells(
     Ok(())
 }
 
-/// The crosses of optima ending short on a singular arc of order 2.
+/// The crosses of optima ending short on a singular arc of order 2, and the dots of
+/// certified relays approaching one.
 const ORDER_TWO: RGBColor = RGBColor(190, 0, 190);
 
 /// Φ0 on top (white halo), the dots, the crosses, the start.
@@ -407,14 +419,16 @@ fn draw_overlays(chart: &mut Chart, fig: &Heatmap) -> Result<(), String> {
                 .map_err(err)?;
         }
     }
-    chart
-        .draw_series(
-            fig.dotted
-                .0
-                .iter()
-                .map(|p| Circle::new((p[0], p[1]), 2, BLACK.filled())),
-        )
-        .map_err(err)?;
+    for (marks, colour) in [(&fig.dotted, BLACK), (&fig.chattering, ORDER_TWO)] {
+        chart
+            .draw_series(
+                marks
+                    .0
+                    .iter()
+                    .map(|p| Circle::new((p[0], p[1]), 2, colour.filled())),
+            )
+            .map_err(err)?;
+    }
     for (marks, colour) in [(&fig.crossed, RED), (&fig.order_two, ORDER_TWO)] {
         chart
             .draw_series(
@@ -549,11 +563,13 @@ fn push_marks(items: &mut Vec<(Swatch, String)>, fig: &Heatmap, missing: Option<
             format!("{} ({})", fig.missing_label, points(n)),
         ));
     }
-    if !fig.dotted.0.is_empty() {
-        items.push((
-            Swatch::Dot(BLACK),
-            format!("{} ({})", fig.dotted.1, points(fig.dotted.0.len())),
-        ));
+    for (marks, colour) in [(&fig.dotted, BLACK), (&fig.chattering, ORDER_TWO)] {
+        if !marks.0.is_empty() {
+            items.push((
+                Swatch::Dot(colour),
+                format!("{} ({})", marks.1, points(marks.0.len())),
+            ));
+        }
     }
     for (marks, colour) in [(&fig.order_two, ORDER_TWO), (&fig.crossed, RED)] {
         if !marks.0.is_empty() {

@@ -115,3 +115,45 @@ pub fn reference_piece(
         .expect("reference integration");
     *sol.last().unwrap().1
 }
+
+/// A state with its costate, `[x, λ]`.
+pub type Z = [f64; 8];
+
+/// The state–costate flow of (1.1) with torques `m` (the model equations only).
+pub fn costate_flow(arm: &Arm, z: &Z, m: [f64; 2]) -> Z {
+    use regionmap::model::dynamics::{costate_rhs, rhs};
+    let (x, lam) = ([z[0], z[1], z[2], z[3]], [z[4], z[5], z[6], z[7]]);
+    let f = rhs(arm, &x, &m);
+    let g = costate_rhs(arm, &x, &lam, &m);
+    [f[0], f[1], f[2], f[3], g[0], g[1], g[2], g[3]]
+}
+
+/// `z` carried by [`costate_flow`] with torques `m` for a time `dt` (either sign): RK4
+/// with steps of at most 1e-4, no regionmap integrator.
+pub fn costate_advance(arm: &Arm, z: &Z, m: [f64; 2], dt: f64) -> Z {
+    let n = ((dt.abs() / 1e-4).ceil() as usize).max(1);
+    let h = dt / n as f64;
+    let add = |a: &Z, b: &Z, s: f64| -> Z { std::array::from_fn(|i| a[i] + s * b[i]) };
+    let mut z = *z;
+    for _ in 0..n {
+        let k1 = costate_flow(arm, &z, m);
+        let k2 = costate_flow(arm, &add(&z, &k1, h / 2.0), m);
+        let k3 = costate_flow(arm, &add(&z, &k2, h / 2.0), m);
+        let k4 = costate_flow(arm, &add(&z, &k3, h), m);
+        z = std::array::from_fn(|i| z[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+    }
+    z
+}
+
+/// The paper's arm at `l = 0.5` on the 61×61 lattice, the search going on along order-2
+/// arcs up to `chatter` switchings (0: it stops at 12).
+pub fn l05_grid61(chatter: usize) -> (Arm, Problem) {
+    let arm = Arm::paper().with_l(0.5).unwrap();
+    let problem = Problem::builder()
+        .arm(arm)
+        .grid(61)
+        .chatter_switches(chatter)
+        .build()
+        .unwrap();
+    (arm, problem)
+}
