@@ -632,7 +632,6 @@ fn search_from(
     // Limits of the search; raised once, where it would end short on an order-2 arc.
     let mut limits = Limits::default_for(opts);
     let (mut needles, mut tried) = (0, 0);
-    let sites = |o: &Optimum| needle_sites(&o.control, &o.certificate);
     loop {
         let (found, it) = optimise_structure(arm, e, point, opts)?;
         iterations += it;
@@ -682,10 +681,11 @@ fn search_from(
             }
         }
         // On an order-2 arc, a needle that gains nothing is tried at the next site.
-        if limits.sites > 1 {
+        let sites = (limits.sites > 1).then(|| needle_sites(&best.control, &best.certificate));
+        if let Some(sites) = &sites {
             if needles > 0 && gained(&limits) {
                 tried = 0;
-            } else if negligible && tried + 1 < limits.sites.min(sites(best).len()) {
+            } else if negligible && tried + 1 < limits.sites.min(sites.len()) {
                 tried += 1;
                 negligible = false;
             }
@@ -712,10 +712,9 @@ fn search_from(
         }
         // A needle where the maximum principle is violated most; narrower if the end
         // conditions cannot be restored after it.
-        let site = if limits.sites > 1 {
-            sites(best).get(tried).copied()
-        } else {
-            best.certificate.violation_at
+        let site = match &sites {
+            Some(sites) => sites.get(tried).copied(),
+            None => best.certificate.violation_at,
         };
         let Some((drive, t)) = site else {
             best.short = Some(ShortReason::Unlocated);
@@ -906,9 +905,11 @@ fn attach_singular(best: &mut Optimum, s: SingularSolution) {
 /// [`OptimumOptions::chatter_switches`] raises it on an order-2 arc.
 pub const MAX_SWITCHES: usize = 12;
 
-/// Smallest relative gain in T of a needle before the search calls further gains
-/// negligible, and on an order-2 arc with [`OptimumOptions::chatter_switches`] set.
+/// The smallest gain in T, relative to T, for which a needle counts: below it the search
+/// calls further gains negligible and stops.
 const MIN_GAIN: f64 = 1e-8;
+/// [`MIN_GAIN`] where the search goes on along an order-2 arc
+/// ([`OptimumOptions::chatter_switches`]): any gain above round-off.
 const CHATTER_MIN_GAIN: f64 = 1e-12;
 
 /// How far the needle search goes: needles, switchings, the smallest gain it goes on for.
@@ -943,7 +944,7 @@ fn needle_sites(u: &Relay, c: &Certificate) -> Vec<(usize, f64)> {
                 continue;
             }
             let k = sw.partition_point(|&st| st < s.t);
-            if k != arc || best.is_empty() {
+            if k != arc {
                 best.push((wrong, d + 1, s.t));
                 arc = k;
             } else if let Some(last) = best.last_mut().filter(|l| wrong > l.0) {
