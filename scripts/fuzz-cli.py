@@ -151,6 +151,10 @@ def size_args(rng):
     return args
 
 
+# --chatter-switchings: valid (0, 14–120) and not.
+CHATTER = ["0", "14", "80", "120", "13", "121", "-1", "x"]
+
+
 def case(rng, d, paths):
     """One generated command line and the output paths it names."""
     sub = rng.choice(["map", "map", "solve", "solve", "boundary", "sweep", "trajectory",
@@ -175,6 +179,8 @@ def case(rng, d, paths):
             args.append("--json")
         if rng.random() < 0.1:
             args += ["--max-iter", rng.choice(["0", "5", "1000", "1001", "-1", "x"])]
+        if rng.random() < 0.1:
+            args += ["--chatter-switchings", rng.choice(CHATTER)]
         if rng.random() < 0.3:
             args += grid_args(rng)
     elif sub == "boundary":
@@ -195,6 +201,8 @@ def case(rng, d, paths):
             args.append("--optimal")
         if rng.random() < 0.3:
             args += ["--color-by", rng.choice(["T", "gap", "t-opt", "structure", "x"])]
+        if rng.random() < 0.1:
+            args += ["--chatter-switchings", rng.choice(CHATTER)]
         args += size_args(rng)
     elif sub in ("trajectory", "arm"):
         ext = rng.choice([".svg", ".png", ".pdf"] + ([".gif"] if sub == "arm" else []))
