@@ -26,8 +26,8 @@ pub use singular::{
     SingularArc, SingularControl, SingularSolution, continued_singular, singular_extremal,
 };
 pub use sto::{
-    MAX_SWITCHES, Optimum, OptimumFailure, TABLE_AIM, continue_optimum, optimize, optimize_below,
-    read_bunch,
+    MAX_SWITCHES, Optimum, OptimumFailure, TABLE_AIM, continue_optimum, go_on_chattering, optimize,
+    optimize_below, read_bunch,
 };
 
 use crate::control::Relay;
@@ -93,6 +93,7 @@ pub fn analyse(
     let pmp = certify(arm, e, u, &opts.certify)?;
     let mut optimum = optimize(arm, e, u, opts);
     if let Ok(o) = &mut optimum {
+        go_on_chattering(arm, e, o, opts);
         read_bunch(arm, e, o, opts);
     }
     let extremals_found = usize::from(

@@ -93,10 +93,10 @@ pub struct OptimumOptions {
     pub certify: CertifyOptions,
     /// Which three-switch solutions the global search starts from.
     pub starts: Starts,
-    /// Where the relay search would end short on a singular arc of order 2 (its
-    /// switchings bunch, [`super::bunch()`]), it goes on with needles up to this many
-    /// switchings in all, as long as one gains at all (tried at up to 4 sites of
-    /// violation each time); `0` stops it at [`super::MAX_SWITCHES`]. Default
+    /// Where a target's reported answer ended short on a singular arc of order 2 (its
+    /// switchings bunch, [`super::bunch()`]), the search goes on from it with needles up
+    /// to this many switchings in all, as long as one gains at all
+    /// ([`super::go_on_chattering`]); `0` leaves it at [`super::MAX_SWITCHES`]. Default
     /// [`CHATTER_SWITCHES`]. Relays with more switchings approach the arc's chattering
     /// optimum from above and may meet the certificate's tolerance.
     pub chatter_switches: usize,

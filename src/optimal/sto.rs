@@ -551,7 +551,8 @@ fn search(
     opts: &OptimumOptions,
     singular: bool,
 ) -> Result<Optimum, OptimumFailure> {
-    search_from(arm, e, restored_start(arm, e, start, opts)?, opts, singular)
+    let point = restored_start(arm, e, start, opts)?;
+    search_from(arm, e, point, opts, singular, Limits::default_for(opts))
 }
 
 /// `start` (normalised) restored to the end conditions of `e`, with the Jacobian there.
@@ -592,16 +593,25 @@ pub fn optimize_below(
     if point.0.t_final() > bound {
         return None;
     }
-    Some(search_from(arm, e, point, &opts.without_needles(), false))
+    let opts = opts.without_needles();
+    Some(search_from(
+        arm,
+        e,
+        point,
+        &opts,
+        false,
+        Limits::default_for(&opts),
+    ))
 }
 
-/// The search of [`search`] from a restored point.
+/// The search of [`search`] from a restored point, within `limits`.
 fn search_from(
     arm: &Arm,
     e: &Endpoints,
     mut point: (Durations, DMatrix<f64>),
     opts: &OptimumOptions,
     singular: bool,
+    limits: Limits,
 ) -> Result<Optimum, OptimumFailure> {
     let verify_tol = verification_tol(opts.tol);
     let aim = 1e-2 * opts.residual_tol;
@@ -629,8 +639,6 @@ fn search_from(
     let start = normalized(&point.0.relay());
     let mut best: Option<Optimum> = None;
     let settled = |o: &Optimum| o.settled(opts);
-    // Limits of the search; raised once, where it would end short on an order-2 arc.
-    let mut limits = Limits::default_for(opts);
     let (mut needles, mut tried) = (0, 0);
     loop {
         let (found, it) = optimise_structure(arm, e, point, opts)?;
@@ -667,23 +675,12 @@ fn search_from(
         // ever smaller gains from ever more switches mark a singular arc, where relay
         // controls only approach the optimum.
         let switches = best.control.switch_counts().iter().sum::<usize>();
-        let gained = |l: &Limits| usable && gain > l.min_gain * best.t_final;
-        let mut negligible = needles > 0 && !gained(&limits);
-        let done = |l: &Limits, negligible: bool| {
-            needles >= l.needles || negligible || switches + 2 > l.switches
-        };
-        if !settled(best) && done(&limits, negligible) && limits.may_chatter(opts) {
-            if order_two_bunch(arm, e, best, opts) {
-                limits = Limits::chattering(opts);
-                negligible = needles > 0 && !gained(&limits);
-            } else {
-                limits.chatter_read = true;
-            }
-        }
+        let gained = usable && gain > limits.min_gain * best.t_final;
+        let mut negligible = needles > 0 && !gained;
         // On an order-2 arc, a needle that gains nothing is tried at the next site.
         let sites = (limits.sites > 1).then(|| needle_sites(&best.control, &best.certificate));
         if let Some(sites) = &sites {
-            if needles > 0 && gained(&limits) {
+            if needles > 0 && gained {
                 tried = 0;
             } else if negligible && tried + 1 < limits.sites.min(sites.len()) {
                 tried += 1;
@@ -817,6 +814,7 @@ fn try_singular(arm: &Arm, e: &Endpoints, best: &mut Optimum, opts: &OptimumOpti
 /// // read as what it approximates.
 /// let opts = optimal::OptimumOptions::default();
 /// let mut o = optimal::optimize(&arm, &e, &u, &opts).unwrap();
+/// optimal::go_on_chattering(&arm, &e, &mut o, &opts);
 /// optimal::read_bunch(&arm, &e, &mut o, &opts);
 /// assert!(o.certificate.status.is_certified());
 /// assert_eq!(o.bunch.as_ref().map(|b| (b.drive, b.order)), Some((2, 2)));
@@ -901,8 +899,8 @@ fn attach_singular(best: &mut Optimum, s: SingularSolution) {
     best.singular = Some(s);
 }
 
-/// Largest total number of switchings the search builds (beyond it, it stops), unless
-/// [`OptimumOptions::chatter_switches`] raises it on an order-2 arc.
+/// Largest total number of switchings the search builds (beyond it, it stops);
+/// [`go_on_chattering`] goes on past it on an order-2 arc.
 pub const MAX_SWITCHES: usize = 12;
 
 /// The smallest gain in T, relative to T, for which a needle counts: below it the search
@@ -917,15 +915,13 @@ struct Limits {
     needles: usize,
     switches: usize,
     min_gain: f64,
-    /// The bunch was read (or the limits raised): not to be read again.
-    chatter_read: bool,
     /// How many sites of violation ([`needle_sites`]) a needle is tried at before a
     /// needle that gains nothing ends the search.
     sites: usize,
 }
 
 /// Sites a needle is tried at on an order-2 arc, one after the other while none gains.
-const CHATTER_SITES: usize = 4;
+const CHATTER_SITES: usize = 12;
 
 /// The largest wrong-sign σ_d on every arc of every drive (away from its switchings, as
 /// the certificate reads it), largest first: `(drive, t)`, drive 1 or 2.
@@ -962,7 +958,6 @@ impl Limits {
             needles: opts.max_needles,
             switches: MAX_SWITCHES,
             min_gain: MIN_GAIN,
-            chatter_read: false,
             sites: 1,
         }
     }
@@ -973,14 +968,52 @@ impl Limits {
             needles: opts.max_needles + opts.chatter_switches.div_ceil(2),
             switches: opts.chatter_switches,
             min_gain: CHATTER_MIN_GAIN,
-            chatter_read: true,
             sites: CHATTER_SITES,
         }
     }
+}
 
-    /// Whether the limits may still be raised: asked for, needles allowed, not yet read.
-    fn may_chatter(&self, opts: &OptimumOptions) -> bool {
-        opts.chatter_switches > MAX_SWITCHES && opts.max_needles > 0 && !self.chatter_read
+/// Where the search of `best` ended short with its switchings bunching on a singular arc
+/// of order 2 ([`bunch()`]), goes on from its relay with needles up to
+/// [`OptimumOptions::chatter_switches`] switchings in all, while a needle gains anything
+/// (a needle that gains nothing is tried at the next of up to 12 sites of violation), and
+/// reports that relay instead where it is no slower: relays approach the arc's
+/// chattering optimum from above, and one may meet the certificate's tolerance. Applied
+/// once per reported answer, before [`read_bunch`] (the sweep's and `solve`'s alike, and
+/// [`super::analyse`]'s); the search along the chain stops at [`MAX_SWITCHES`].
+///
+/// ```
+/// use regionmap::{model::{Arm, Endpoints}, optimal, pipeline::Problem};
+/// let arm = Arm::paper().with_l(0.5).unwrap();
+/// let e = Endpoints::from_origin([-2.5132741228718345, -5.654866776461628]);
+/// let t = Problem::builder().arm(arm).grid(61).build().unwrap().solve(e.target).unwrap();
+/// let best = t.answer.best().cloned().unwrap();
+/// let u = best.mode.relay(&arm, best.times).unwrap();
+/// let opts = optimal::OptimumOptions::default();
+/// let mut o = optimal::optimize(&arm, &e, &u, &opts).unwrap();
+/// assert!(!o.certificate.status.is_certified());
+/// let t12 = o.t_final;
+/// optimal::go_on_chattering(&arm, &e, &mut o, &opts);
+/// assert!(o.certificate.status.is_certified() && o.t_final <= t12);
+/// ```
+pub fn go_on_chattering(arm: &Arm, e: &Endpoints, best: &mut Optimum, opts: &OptimumOptions) {
+    let asked = opts.chatter_switches > MAX_SWITCHES && opts.max_needles > 0;
+    if !asked || best.settled(opts) || best.singular.is_some() {
+        return;
+    }
+    if best.residual > opts.residual_tol || !order_two_bunch(arm, e, best, opts) {
+        return;
+    }
+    let Ok(point) = restored_start(arm, e, &best.control, opts) else {
+        return;
+    };
+    let Ok(mut next) = search_from(arm, e, point, opts, false, Limits::chattering(opts)) else {
+        return;
+    };
+    if next.residual <= opts.residual_tol && next.t_final <= best.t_final + 1e-12 {
+        next.needles += best.needles;
+        next.iterations += best.iterations;
+        *best = next;
     }
 }
 

@@ -457,7 +457,8 @@ pub fn analyse_sweep(
 }
 
 /// The analysis a target reports: `own` repaired from its neighbours' tree analyses
-/// ([`repair_optimum`]), then, where its search ended short, the bunch of switchings read
+/// ([`repair_optimum`]); where its search ended short on an order-2 arc, gone on with
+/// more switchings ([`optimal::go_on_chattering`]); then the bunch of switchings read
 /// ([`optimal::read_bunch`]). The sweep and `solve` alike.
 pub fn final_analysis(
     arm: &Arm,
@@ -468,6 +469,12 @@ pub fn final_analysis(
 ) -> Analysis {
     let mut a = repair_optimum(arm, e, own, nbs, opts).unwrap_or_else(|| own.clone());
     if let Ok(o) = &mut a.optimum {
+        let before = o.certificate.status.is_certified();
+        optimal::go_on_chattering(arm, e, o, opts);
+        // A relay certified on the arc is one more distinct extremal met.
+        if !before && o.certificate.status.is_certified() {
+            a.extremals_found += 1;
+        }
         optimal::read_bunch(arm, e, o, opts);
     }
     a
