@@ -570,11 +570,7 @@ pub fn extend_branch(arm: &Arm, start: [f64; 2], branch: &Branch, opts: &TraceOp
 /// ```
 pub fn extend(arm: &Arm, b: &Boundary, opts: &TraceOptions) -> Boundary {
     assert!(opts.extent >= b.extent, "extend: the box must not shrink");
-    let branches = b
-        .branches
-        .par_iter()
-        .map(|br| extend_branch(arm, b.start, br, opts))
-        .collect();
+    let branches = four_branches(b.start, |m| extend_branch(arm, b.start, b.branch(m), opts));
     Boundary {
         arm: *arm,
         start: b.start,
@@ -780,6 +776,7 @@ pub fn close(arm: &Arm, b: Boundary, outer: f64, opts: &TraceOptions) -> Boundar
         let depth = b
             .branches
             .par_iter()
+            .filter(|br| !is_mirror_image(&b, br))
             .filter_map(|br| excursion(arm, b.start, br, b.extent, outer, &guard))
             .reduce_with(f64::max);
         let Some(depth) = depth else {
@@ -835,17 +832,97 @@ fn edge_point(
     })
 }
 
-/// Traces the four branches of Φ0(l) in parallel.
+/// Traces the four branches of Φ0(l) in parallel (from the start (0, 0), two of them and
+/// their mirror images, see [`mirror_is_exact`]).
+///
+/// ```
+/// use regionmap::{boundary::{self, TraceOptions}, model::Arm, modes::OneSwitchMode};
+/// let (arm, opts) = (Arm::paper(), TraceOptions::default());
+/// let b = boundary::trace(&arm, [0.0, 0.0], &opts);
+/// // (1, 0) is taken as the mirror image of (0, 1): the same as tracing it.
+/// let m = OneSwitchMode { alpha: 1, beta: 0 };
+/// assert_eq!(b.branch(m), &boundary::trace_branch(&arm, [0.0, 0.0], m, &opts));
+/// ```
 pub fn trace(arm: &Arm, start: [f64; 2], opts: &TraceOptions) -> Boundary {
-    let branches = OneSwitchMode::all()
-        .par_iter()
-        .map(|&m| trace_branch(arm, start, m, opts))
-        .collect();
+    let branches = four_branches(start, |m| trace_branch(arm, start, m, opts));
     Boundary {
         arm: *arm,
         start,
         extent: opts.extent,
         branches,
+    }
+}
+
+/// Whether the branch of each mode `(α, β)` is, bit for bit, the mirror image of the
+/// branch of `(1 − α, 1 − β)` ([`Branch::mirrored`]): at the start (0, 0). The dynamics
+/// are odd in the state and the torques (M(φ) is even, the velocity terms odd), and so,
+/// in IEEE arithmetic (rounding commutes with the sign), is every operation of the
+/// continuation, while the absolute angles `φ = x + start` are rounded symmetrically only
+/// where the start is 0. (`tests/map.rs` traces all four and compares.)
+pub fn mirror_is_exact(start: [f64; 2]) -> bool {
+    start == [0.0, 0.0]
+}
+
+/// The four branches in the order of [`OneSwitchMode::all`], `branch_of(mode)` in
+/// parallel; where [`mirror_is_exact`], only of (0, 0) and (0, 1) and the other two as
+/// their mirror images (but for one that failed: a failure's reason is not mirrored, so
+/// its mirror mode is computed too).
+fn four_branches<F>(start: [f64; 2], branch_of: F) -> Vec<Branch>
+where
+    F: Fn(OneSwitchMode) -> Branch + Sync,
+{
+    let all = OneSwitchMode::all();
+    if !mirror_is_exact(start) {
+        return all.par_iter().map(|&m| branch_of(m)).collect();
+    }
+    let firsts: Vec<Branch> = all[..2].par_iter().map(|&m| branch_of(m)).collect();
+    let mirror = |b: &Branch| match b.end {
+        BranchEnd::Edge => b.mirrored(start),
+        BranchEnd::Failed { .. } => branch_of(b.mode.mirrored()),
+    };
+    // (1, 0) mirrors (0, 1), (1, 1) mirrors (0, 0).
+    let seconds: Vec<Branch> = [&firsts[1], &firsts[0]].map(mirror).into();
+    firsts.into_iter().chain(seconds).collect()
+}
+
+/// Whether `br` is a branch of `b` that [`four_branches`] took as a mirror image.
+fn is_mirror_image(b: &Boundary, br: &Branch) -> bool {
+    mirror_is_exact(b.start)
+        && br.mode.alpha == 1
+        && b.branch(br.mode.mirrored()).end == BranchEnd::Edge
+}
+
+impl BoundaryPoint {
+    /// The point of the mirrored mode: the same times, the end point reflected through the
+    /// start, `2·start − φ`.
+    pub fn mirrored(&self, start: [f64; 2]) -> Self {
+        Self {
+            phi: [2.0 * start[0] - self.phi[0], 2.0 * start[1] - self.phi[1]],
+            ..*self
+        }
+    }
+}
+
+impl Branch {
+    /// The branch of the mirrored mode `(1 − α, 1 − β)` from the same start: each point
+    /// [`BoundaryPoint::mirrored`] (the start kept as it is). Exact where
+    /// [`mirror_is_exact`].
+    pub fn mirrored(&self, start: [f64; 2]) -> Self {
+        let points = self
+            .points
+            .iter()
+            .enumerate()
+            .map(|(i, p)| if i == 0 { *p } else { p.mirrored(start) })
+            .collect();
+        Self {
+            mode: self.mode.mirrored(),
+            points,
+            end: self.end.clone(),
+            resume: self.resume.map(|r| Resume {
+                beyond: r.beyond.mirrored(start),
+                ..r
+            }),
+        }
     }
 }
 

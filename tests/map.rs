@@ -236,17 +236,20 @@ fn traced_points_are_rest_to_rest_and_closely_spaced() {
     }
 }
 
+/// From a start φ1⁰ = φ2⁰ ≠ 0 all four branches are traced: each is the mirror image of
+/// its mirrored mode's (NOTES' central symmetry), to the tracing's accuracy.
 #[test]
 fn branches_are_centrally_symmetric() {
-    for l in [0.2, 0.5] {
+    for (l, s) in [(0.2, 0.7), (0.5, -1.3)] {
         let arm = Arm::paper().with_l(l).unwrap();
-        let b = boundary::trace(&arm, [0.0, 0.0], &TraceOptions::default());
+        assert!(!boundary::mirror_is_exact([s, s]));
+        let b = boundary::trace(&arm, [s, s], &TraceOptions::default());
         for br in &b.branches {
             let mirror: Vec<[f64; 2]> = b
                 .branch(br.mode.mirrored())
                 .points
                 .iter()
-                .map(|p| [-p.phi[0], -p.phi[1]])
+                .map(|p| [2.0 * s - p.phi[0], 2.0 * s - p.phi[1]])
                 .collect();
             for p in &br.points {
                 assert!(
@@ -257,6 +260,47 @@ fn branches_are_centrally_symmetric() {
             }
         }
     }
+}
+
+/// From (0, 0) `trace` takes two branches as the mirror images of the others; tracing
+/// every mode for itself gives the same branches bit for bit, over boxes where branches
+/// fail too (a failure is traced, not mirrored), and so does extending a smaller trace.
+#[test]
+fn mirrored_branches_from_the_origin_are_the_traced_ones_bit_for_bit() {
+    let mut rng = Rng::new(11);
+    let mut arms = vec![Arm::paper(), Arm::paper().with_l(0.5).unwrap()];
+    for _ in 0..4 {
+        let i2 = rng.uniform(0.1, 2.0);
+        let i1 = rng.uniform(0.0, 2.0);
+        let l = rng.uniform(0.0, 0.95) * ((i1 + 1.0) * i2).sqrt();
+        arms.push(Arm::new(i1, i2, l, rng.uniform(0.2, 4.0)).unwrap());
+    }
+    let mut failed = 0;
+    for arm in &arms {
+        for extent in [1.5, 2.0 * std::f64::consts::PI, 12.0] {
+            let opts = TraceOptions {
+                extent,
+                ..TraceOptions::default()
+            };
+            let each: Vec<_> = OneSwitchMode::all()
+                .iter()
+                .map(|&m| boundary::trace_branch(arm, [0.0, 0.0], m, &opts))
+                .collect();
+            failed += each.iter().filter(|b| b.end != BranchEnd::Edge).count();
+            let b = boundary::trace(arm, [0.0, 0.0], &opts);
+            assert_eq!(b.branches, each, "{arm:?}, extent {extent}");
+            let half = TraceOptions {
+                extent: 0.5 * extent,
+                ..opts
+            };
+            let small = boundary::trace(arm, [0.0, 0.0], &half);
+            assert_eq!(boundary::extend(arm, &small, &opts).branches, each);
+        }
+    }
+    assert!(
+        failed > 0,
+        "no failed branch: the fallback is not exercised"
+    );
 }
 
 #[test]
