@@ -93,6 +93,12 @@ fn b_of(arm: &Arm, x: &State, d: usize) -> State {
     dynamics::control_field(arm, x, d)
 }
 
+/// Half-width of the window around each switching of a relay ending at `t_final` inside
+/// which the certificate does not read the sign of that drive's σ (σ crosses zero there).
+pub(crate) fn near_switch_window(t_final: f64) -> f64 {
+    1e-9 + 1e-6 * t_final
+}
+
 /// Certifies a relay control from `e.start` with the maximum principle.
 ///
 /// ```
@@ -187,7 +193,7 @@ pub fn certify(
         });
     }
     let near_switch = |d: usize, t: f64| {
-        let w = 1e-9 + 1e-6 * u.t_final();
+        let w = near_switch_window(u.t_final());
         switch_list
             .iter()
             .any(|&(sd, st)| sd == d && (st - t).abs() <= w)
