@@ -885,11 +885,15 @@ where
     firsts.into_iter().chain(seconds).collect()
 }
 
-/// Whether `br` is a branch of `b` that [`four_branches`] took as a mirror image.
+/// Whether `br`, a branch of `b` with `α = 1`, is the mirror image of its mirrored mode's
+/// (as [`four_branches`] makes it where it can): its continuation is then that one's
+/// mirrored, and need not be followed again.
 fn is_mirror_image(b: &Boundary, br: &Branch) -> bool {
-    mirror_is_exact(b.start)
-        && br.mode.alpha == 1
-        && b.branch(br.mode.mirrored()).end == BranchEnd::Edge
+    if !mirror_is_exact(b.start) || br.mode.alpha != 1 {
+        return false;
+    }
+    let other = b.branch(br.mode.mirrored());
+    other.end == BranchEnd::Edge && *br == other.mirrored(b.start)
 }
 
 impl BoundaryPoint {
