@@ -202,3 +202,71 @@ fn a_hopeless_mode_fails_with_a_reason() {
         "{err}"
     );
 }
+
+/// `solve_unless_near` (the lateral repair's re-solve) against the full run from the same
+/// seed: where it abandons, the full run converges to the known root (or fails); where it
+/// does not, it gives the full run's solution exactly. At every point of an l = 0.5 sweep
+/// (41 × 41) whose tree value the lateral repair changed, every mode of the tree value
+/// is the known root and every neighbour's final solution of that mode a seed: the
+/// seeds that found the faster roots are among them.
+#[test]
+fn abandoning_near_the_known_root_loses_no_faster_root() {
+    let arm = Arm::paper().with_l(0.5).unwrap();
+    let problem = regionmap::pipeline::Problem::builder()
+        .arm(arm)
+        .grid(41)
+        .build()
+        .unwrap();
+    let ms = problem.sweep(&regionmap::pipeline::Silent).unwrap();
+    let (sweep, start) = (&ms.sweep, problem.start());
+    let quick = SolverOptions {
+        path_halvings: 0,
+        continuation: false,
+        multistart: false,
+        ..Default::default()
+    };
+    let (mut abandoned, mut kept, mut faster) = (0, 0, 0);
+    for (&k, tree) in &sweep.tree_values {
+        let node = sweep.lattice.node(k);
+        let e = Endpoints {
+            start,
+            target: sweep.lattice.target(node),
+        };
+        for c in &tree.candidates {
+            let Ok(own) = &c.outcome else { continue };
+            for nb in sweep.lattice.neighbours(node) {
+                let nb_point = &sweep.points[sweep.lattice.index(nb).unwrap()];
+                let Some(s) = nb_point.answer.as_ref().and_then(|a| a.solution(c.mode)) else {
+                    continue;
+                };
+                let seed = solve::Seed::from_solution(nb_point.phi, s);
+                let full = solve::solve_from_seeds(&arm, &e, c.mode, &[seed], &quick);
+                match solve::solve_unless_near(&arm, &e, c.mode, &seed, &own.times, &quick) {
+                    Ok(None) => {
+                        abandoned += 1;
+                        if let Ok(s) = &full {
+                            let d = (s.times.t_final - own.times.t_final).abs();
+                            assert!(
+                                d <= 1e-9 * own.times.t_final,
+                                "{:?} {:?}: {d:e}",
+                                e.target,
+                                c.mode
+                            );
+                        }
+                    }
+                    Ok(Some(s)) => {
+                        kept += 1;
+                        faster += usize::from(s.times.t_final < own.times.t_final - 1e-9);
+                        assert_eq!(full.as_ref().ok(), Some(&s), "{:?} {:?}", e.target, c.mode);
+                    }
+                    Err(err) => assert_eq!(full.err(), Some(err), "{:?} {:?}", e.target, c.mode),
+                }
+            }
+        }
+    }
+    println!("abandoned {abandoned}, kept {kept} ({faster} faster)");
+    assert!(
+        abandoned > 100 && faster > 10,
+        "both branches exercised: {abandoned}, {faster}"
+    );
+}

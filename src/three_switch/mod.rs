@@ -20,8 +20,8 @@ pub mod strategy;
 
 pub use crate::integrate::RESIDUAL_TOL;
 pub use solver::{
-    continuation_in_l, multistart, multistart_guesses, residual, solve_from_seeds, solve_mode,
-    solve_mode_seeded,
+    NEAR_KNOWN_ROOT, continuation_in_l, multistart, multistart_guesses, residual, solve_from_seeds,
+    solve_mode, solve_mode_seeded, solve_unless_near,
 };
 
 /// Relative difference in T below which two solutions count as equally fast.

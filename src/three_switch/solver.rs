@@ -251,6 +251,31 @@ fn levenberg_marquardt(
     known: Option<&Linearization>,
     opts: &SolverOptions,
 ) -> Result<Converged, SolveFailure> {
+    match lm_run(arm, e, mode, guess, known, opts, None)? {
+        Some(c) => Ok(c),
+        None => unreachable!("no known root was given"),
+    }
+}
+
+/// Relative distance (max norm, over `1 + |p|`) from a known root within which an
+/// iterate is taken to converge to it ([`solve_unless_near`]).
+pub const NEAR_KNOWN_ROOT: f64 = 1e-4;
+
+/// [`levenberg_marquardt`], abandoned (`None`) once an accepted iterate lies within
+/// [`NEAR_KNOWN_ROOT`] of `root`, if given.
+fn lm_run(
+    arm: &Arm,
+    e: &Endpoints,
+    mode: Mode,
+    guess: SwitchTimes,
+    known: Option<&Linearization>,
+    opts: &SolverOptions,
+    root: Option<&SwitchTimes>,
+) -> Result<Option<Converged>, SolveFailure> {
+    let root = root.map(|t| unknowns_of(mode.kind, t));
+    let near_root = |p: &Vector3<f64>| {
+        root.is_some_and(|r| (p - r).amax() <= NEAR_KNOWN_ROOT * (1.0 + r.amax()))
+    };
     let x0 = e.x0();
     let target = e.x_target();
     let kind = mode.kind;
@@ -296,7 +321,7 @@ fn levenberg_marquardt(
     for iter in 0..opts.max_iter {
         let res = max_abs(&ev.r);
         if res <= aim && level == Level::Verified {
-            return Ok(converged(kind, &p, iter, &ev, true));
+            return Ok(Some(converged(kind, &p, iter, &ev, true)));
         }
         // Sharpen the current point before the final steps.
         let sharpen = if res <= aim {
@@ -318,7 +343,7 @@ fn levenberg_marquardt(
         }
         if iter % 8 == 7 {
             if cost > 0.5 * cost_mark && res > 1e3 * opts.residual_tol {
-                return stop(kind, &p, &ev, iter, opts);
+                return stop(kind, &p, &ev, iter, opts).map(Some);
             }
             cost_mark = cost;
         }
@@ -333,7 +358,7 @@ fn levenberg_marquardt(
             let mut q = p - eps * g;
             project(kind, &mut q);
             if (q - p).norm() <= 1e-3 * eps * g.norm() {
-                return stop(kind, &p, &ev, iter, opts);
+                return stop(kind, &p, &ev, iter, opts).map(Some);
             }
         }
         let m = *mu.get_or_insert(1e-8 * scale);
@@ -353,7 +378,7 @@ fn levenberg_marquardt(
         project(kind, &mut trial);
         let moved = (trial - p).norm();
         if moved <= 1e-15 * (1.0 + p.norm()) {
-            return stop(kind, &p, &ev, iter, opts);
+            return stop(kind, &p, &ev, iter, opts).map(Some);
         }
         // Near the root the state alone, with the current Jacobian, at the verification
         // tolerance; farther out state and tangents, loosely.
@@ -382,6 +407,9 @@ fn levenberg_marquardt(
             -1.0
         };
         if cost_new < cost && rho > 0.0 {
+            if near_root(&trial) {
+                return Ok(None);
+            }
             p = trial;
             ev = ev_new;
             cost = cost_new;
@@ -390,7 +418,7 @@ fn levenberg_marquardt(
             nu = 2.0;
         } else {
             if m > 1e10 * scale {
-                return stop(kind, &p, &ev, iter, opts);
+                return stop(kind, &p, &ev, iter, opts).map(Some);
             }
             mu = Some(m * nu);
             nu *= 2.0;
@@ -398,7 +426,7 @@ fn levenberg_marquardt(
     }
     let res = max_abs(&ev.r);
     if res <= opts.residual_tol && level == Level::Verified {
-        return Ok(converged(kind, &p, opts.max_iter, &ev, true));
+        return Ok(Some(converged(kind, &p, opts.max_iter, &ev, true)));
     }
     Err(SolveFailure::MaxIterations {
         iterations: opts.max_iter,
@@ -514,6 +542,41 @@ pub fn solve_from_seeds(
     Err(first_err.unwrap_or(SolveFailure::Stalled {
         residual: f64::INFINITY,
     }))
+}
+
+/// One seed, directly (no path, no fallbacks), unless the iteration heads for `root`, a
+/// solution of this mode at this target known already: `Ok(None)` once an accepted
+/// iterate lies within [`NEAR_KNOWN_ROOT`] of it (Levenberg–Marquardt would converge to
+/// it). A lateral repair re-solves from a neighbour's solution that mostly lies on the
+/// own solution's sheet: this skips only the re-solves that would find the own root
+/// again, at a fraction of their work; every other outcome is that of
+/// [`solve_from_seeds`] from that seed alone with `path_halvings = 0`.
+///
+/// ```
+/// use regionmap::{model::{Arm, Endpoints}, modes::{Mode, OneSwitch}, three_switch::{self, Seed}};
+/// let (arm, mode) = (Arm::paper(), Mode::new(OneSwitch::M1, 0, 0));
+/// let opts = Default::default();
+/// let (a, b) = ([1.0, 2.0], [1.1, 2.1]);
+/// let own = three_switch::solve_mode(&arm, &Endpoints::from_origin(a), mode, None, &opts).unwrap();
+/// let nb = three_switch::solve_mode(&arm, &Endpoints::from_origin(b), mode, None, &opts).unwrap();
+/// let seed = Seed::from_solution(b, &nb);
+/// let e = Endpoints::from_origin(a);
+/// // From the neighbour's solution of the same sheet the iteration finds the own root again.
+/// assert!(three_switch::solve_unless_near(&arm, &e, mode, &seed, &own.times, &opts).unwrap().is_none());
+/// ```
+pub fn solve_unless_near(
+    arm: &Arm,
+    e: &Endpoints,
+    mode: Mode,
+    seed: &Seed,
+    root: &SwitchTimes,
+    opts: &SolverOptions,
+) -> Result<Option<ModeSolution>, SolveFailure> {
+    let lin = seed.linearization.as_ref();
+    match lm_run(arm, e, mode, seed.times, lin, opts, Some(root))? {
+        Some(c) => verify(arm, e, mode, c, opts).map(Some),
+        None => Ok(None),
+    }
 }
 
 /// Continuation in `l` from 0, where the closed form is exact, if `opts.continuation`

@@ -16,7 +16,7 @@
 //! chain carries and no seed meets is missed (README, Limitations: two corners of the
 //! `l = 0.5` map).
 
-use super::solver::{continuation_in_l, multistart_any, solve_from_seeds};
+use super::solver::{continuation_in_l, multistart_any, solve_from_seeds, solve_unless_near};
 use super::{Answer, Candidate, ModeSolution, Seed, SolveFailure, SolverOptions};
 use crate::boundary::BoundaryPoint;
 use crate::linear;
@@ -435,7 +435,12 @@ fn repaired_within(
             .into_iter()
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .expect("not empty");
-        if let Ok(s) = solve_from_seeds(ctx.arm, &e, c.mode, &[seed], &quick)
+        // Where `own` solved this mode, an iteration heading for its root is abandoned.
+        let found = match c.outcome.as_ref() {
+            Ok(s) => solve_unless_near(ctx.arm, &e, c.mode, &seed, &s.times, &quick),
+            Err(_) => solve_from_seeds(ctx.arm, &e, c.mode, &[seed], &quick).map(Some),
+        };
+        if let Ok(Some(s)) = found
             && s.times.t_final < t_own - 1e-9
         {
             c.outcome = Ok(s);
