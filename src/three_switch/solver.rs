@@ -6,6 +6,8 @@
 //! Three unknowns remain after the momentum law for the four equations (3.2), of which one
 //! velocity condition is then implied.
 
+use std::convert::Infallible;
+
 use nalgebra::{Matrix3, Vector3};
 
 use super::{Linearization, ModeSolution, Seed, SolveFailure, SolverOptions};
@@ -251,31 +253,25 @@ fn levenberg_marquardt(
     known: Option<&Linearization>,
     opts: &SolverOptions,
 ) -> Result<Converged, SolveFailure> {
-    match lm_run(arm, e, mode, guess, known, opts, None)? {
-        Some(c) => Ok(c),
-        None => unreachable!("no known root was given"),
-    }
+    let Ok(c) = lm_run(arm, e, mode, guess, known, opts, |_| None::<Infallible>)?;
+    Ok(c)
 }
 
 /// Relative distance (max norm, over `1 + |p|`) from a known root within which an
 /// iterate is taken to converge to it ([`solve_unless_near`]).
 pub const NEAR_KNOWN_ROOT: f64 = 1e-4;
 
-/// [`levenberg_marquardt`], abandoned (`None`) once an accepted iterate lies within
-/// [`NEAR_KNOWN_ROOT`] of `root`, if given.
-fn lm_run(
+/// [`levenberg_marquardt`], left with `Ok(Err(a))` at the first accepted iterate `p`
+/// (the unknowns of (3.2)) for which `abandon(p)` is `Some(a)`.
+fn lm_run<A>(
     arm: &Arm,
     e: &Endpoints,
     mode: Mode,
     guess: SwitchTimes,
     known: Option<&Linearization>,
     opts: &SolverOptions,
-    root: Option<&SwitchTimes>,
-) -> Result<Option<Converged>, SolveFailure> {
-    let root = root.map(|t| unknowns_of(mode.kind, t));
-    let near_root = |p: &Vector3<f64>| {
-        root.is_some_and(|r| (p - r).amax() <= NEAR_KNOWN_ROOT * (1.0 + r.amax()))
-    };
+    abandon: impl Fn(&Vector3<f64>) -> Option<A>,
+) -> Result<Result<Converged, A>, SolveFailure> {
     let x0 = e.x0();
     let target = e.x_target();
     let kind = mode.kind;
@@ -321,7 +317,7 @@ fn lm_run(
     for iter in 0..opts.max_iter {
         let res = max_abs(&ev.r);
         if res <= aim && level == Level::Verified {
-            return Ok(Some(converged(kind, &p, iter, &ev, true)));
+            return Ok(Ok(converged(kind, &p, iter, &ev, true)));
         }
         // Sharpen the current point before the final steps.
         let sharpen = if res <= aim {
@@ -343,7 +339,7 @@ fn lm_run(
         }
         if iter % 8 == 7 {
             if cost > 0.5 * cost_mark && res > 1e3 * opts.residual_tol {
-                return stop(kind, &p, &ev, iter, opts).map(Some);
+                return stop(kind, &p, &ev, iter, opts).map(Ok);
             }
             cost_mark = cost;
         }
@@ -358,7 +354,7 @@ fn lm_run(
             let mut q = p - eps * g;
             project(kind, &mut q);
             if (q - p).norm() <= 1e-3 * eps * g.norm() {
-                return stop(kind, &p, &ev, iter, opts).map(Some);
+                return stop(kind, &p, &ev, iter, opts).map(Ok);
             }
         }
         let m = *mu.get_or_insert(1e-8 * scale);
@@ -378,7 +374,7 @@ fn lm_run(
         project(kind, &mut trial);
         let moved = (trial - p).norm();
         if moved <= 1e-15 * (1.0 + p.norm()) {
-            return stop(kind, &p, &ev, iter, opts).map(Some);
+            return stop(kind, &p, &ev, iter, opts).map(Ok);
         }
         // Near the root the state alone, with the current Jacobian, at the verification
         // tolerance; farther out state and tangents, loosely.
@@ -407,8 +403,8 @@ fn lm_run(
             -1.0
         };
         if cost_new < cost && rho > 0.0 {
-            if near_root(&trial) {
-                return Ok(None);
+            if let Some(a) = abandon(&trial) {
+                return Ok(Err(a));
             }
             p = trial;
             ev = ev_new;
@@ -418,7 +414,7 @@ fn lm_run(
             nu = 2.0;
         } else {
             if m > 1e10 * scale {
-                return stop(kind, &p, &ev, iter, opts).map(Some);
+                return stop(kind, &p, &ev, iter, opts).map(Ok);
             }
             mu = Some(m * nu);
             nu *= 2.0;
@@ -426,7 +422,7 @@ fn lm_run(
     }
     let res = max_abs(&ev.r);
     if res <= opts.residual_tol && level == Level::Verified {
-        return Ok(Some(converged(kind, &p, opts.max_iter, &ev, true)));
+        return Ok(Ok(converged(kind, &p, opts.max_iter, &ev, true)));
     }
     Err(SolveFailure::MaxIterations {
         iterations: opts.max_iter,
@@ -572,10 +568,13 @@ pub fn solve_unless_near(
     root: &SwitchTimes,
     opts: &SolverOptions,
 ) -> Result<Option<ModeSolution>, SolveFailure> {
+    let r = unknowns_of(mode.kind, root);
+    let near =
+        |p: &Vector3<f64>| ((p - r).amax() <= NEAR_KNOWN_ROOT * (1.0 + r.amax())).then_some(());
     let lin = seed.linearization.as_ref();
-    match lm_run(arm, e, mode, seed.times, lin, opts, Some(root))? {
-        Some(c) => verify(arm, e, mode, c, opts).map(Some),
-        None => Ok(None),
+    match lm_run(arm, e, mode, seed.times, lin, opts, near)? {
+        Ok(c) => verify(arm, e, mode, c, opts).map(Some),
+        Err(()) => Ok(None),
     }
 }
 
