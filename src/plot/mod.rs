@@ -240,18 +240,16 @@ pub fn render<F: Figure>(fig: &F, format: Format) -> Result<Vec<u8>, PlotError> 
 /// `Gif`). SVG, PNG and PDF come from the same drawing, with the same glyphs.
 pub fn render_sized<F: Figure>(fig: &F, format: Format, size: Size) -> Result<Vec<u8>, PlotError> {
     let (layout, output) = size.plan(fig.size());
-    if format == Format::Gif {
-        return animate_sized(std::slice::from_ref(fig), 100, size);
-    }
-    let tree = tree_of(fig, layout, output)?;
+    let tree = || tree_of(fig, layout, output);
     match format {
-        Format::Svg => Ok(outlined(&tree).into_bytes()),
-        Format::Png => pixmap(&tree)?
+        Format::Gif => animate_sized(std::slice::from_ref(fig), 100, size),
+        Format::Svg => Ok(outlined(&tree()?).into_bytes()),
+        Format::Png => pixmap(&tree()?)?
             .encode_png()
             .map_err(|e| PlotError::Draw(e.to_string())),
         Format::Pdf => {
             // The outlined SVG again: glyphs as paths, so the PDF has no text objects.
-            let outlined = usvg::Tree::from_str(&outlined(&tree), &usvg::Options::default())
+            let outlined = usvg::Tree::from_str(&outlined(&tree()?), &usvg::Options::default())
                 .map_err(|e| PlotError::Draw(e.to_string()))?;
             svg2pdf::to_pdf(
                 &outlined,
@@ -260,7 +258,6 @@ pub fn render_sized<F: Figure>(fig: &F, format: Format, size: Size) -> Result<Ve
             )
             .map_err(|e| PlotError::Draw(e.to_string()))
         }
-        Format::Gif => unreachable!("handled above"),
     }
 }
 
