@@ -241,7 +241,7 @@ fn abandoning_near_the_known_root_loses_no_faster_root() {
                 };
                 let seed = solve::Seed::from_solution(nb_point.phi, s);
                 let full = solve::solve_from_seeds(&arm, &e, c.mode, &[seed], &quick);
-                match solve::solve_unless_near(&arm, &e, c.mode, &seed, &own.times, &quick) {
+                match solve::solve_unless_near(&arm, &e, c.mode, &seed, Some(&own.times), &quick) {
                     Ok(None) => {
                         abandoned += 1;
                         if let Ok(s) = &full {

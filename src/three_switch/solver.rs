@@ -540,13 +540,13 @@ pub fn solve_from_seeds(
     }))
 }
 
-/// One seed, directly (no path, no fallbacks), unless the iteration heads for `root`, a
-/// solution of this mode at this target known already: `Ok(None)` once an accepted
-/// iterate lies within [`NEAR_KNOWN_ROOT`] of it (Levenberg–Marquardt would converge to
-/// it). A lateral repair re-solves from a neighbour's solution that mostly lies on the
-/// own solution's sheet: this skips only the re-solves that would find the own root
-/// again, at a fraction of their work; every other outcome is that of
-/// [`solve_from_seeds`] from that seed alone with `path_halvings = 0`.
+/// One seed, directly (no path, no fallbacks): [`solve_from_seeds`] from that seed
+/// alone with `path_halvings = 0`, unless the iteration heads for `root`, a solution of
+/// this mode at this target known already: `Ok(None)` once an accepted iterate lies
+/// within [`NEAR_KNOWN_ROOT`] of it (Levenberg–Marquardt would converge to it). A
+/// lateral repair re-solves from a neighbour's solution that mostly lies on the own
+/// solution's sheet: this skips only the re-solves that would find the own root again,
+/// at a fraction of their work. Without `root`, never `Ok(None)`.
 ///
 /// ```
 /// use regionmap::{model::{Arm, Endpoints}, modes::{Mode, OneSwitch}, three_switch::{self, Seed}};
@@ -558,19 +558,25 @@ pub fn solve_from_seeds(
 /// let seed = Seed::from_solution(b, &nb);
 /// let e = Endpoints::from_origin(a);
 /// // From the neighbour's solution of the same sheet the iteration finds the own root again.
-/// assert!(three_switch::solve_unless_near(&arm, &e, mode, &seed, &own.times, &opts).unwrap().is_none());
+/// let again = three_switch::solve_unless_near(&arm, &e, mode, &seed, Some(&own.times), &opts);
+/// assert!(again.unwrap().is_none());
+/// // Without a known root it converges to it.
+/// let s = three_switch::solve_unless_near(&arm, &e, mode, &seed, None, &opts).unwrap().unwrap();
+/// assert!((s.times.t_final - own.times.t_final).abs() <= 1e-9);
 /// ```
 pub fn solve_unless_near(
     arm: &Arm,
     e: &Endpoints,
     mode: Mode,
     seed: &Seed,
-    root: &SwitchTimes,
+    root: Option<&SwitchTimes>,
     opts: &SolverOptions,
 ) -> Result<Option<ModeSolution>, SolveFailure> {
-    let r = unknowns_of(mode.kind, root);
-    let near =
-        |p: &Vector3<f64>| ((p - r).amax() <= NEAR_KNOWN_ROOT * (1.0 + r.amax())).then_some(());
+    let r = root.map(|t| unknowns_of(mode.kind, t));
+    let near = |p: &Vector3<f64>| {
+        r.filter(|r| (p - r).amax() <= NEAR_KNOWN_ROOT * (1.0 + r.amax()))
+            .map(|_| ())
+    };
     let lin = seed.linearization.as_ref();
     match lm_run(arm, e, mode, seed.times, lin, opts, near)? {
         Ok(c) => verify(arm, e, mode, c, opts).map(Some),

@@ -436,11 +436,8 @@ fn repaired_within(
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .expect("not empty");
         // Where `own` solved this mode, an iteration heading for its root is abandoned.
-        let found = match c.outcome.as_ref() {
-            Ok(s) => solve_unless_near(ctx.arm, &e, c.mode, &seed, &s.times, &quick),
-            Err(_) => solve_from_seeds(ctx.arm, &e, c.mode, &[seed], &quick).map(Some),
-        };
-        if let Ok(Some(s)) = found
+        let root = c.outcome.as_ref().ok().map(|s| &s.times);
+        if let Ok(Some(s)) = solve_unless_near(ctx.arm, &e, c.mode, &seed, root, &quick)
             && s.times.t_final < t_own - 1e-9
         {
             c.outcome = Ok(s);
