@@ -241,3 +241,90 @@ fn solve_equals_the_sweep_with_chatter_switchings_where_a_bunch_was_read() {
         assert_eq!(oa.second_order.status, ob.second_order.status);
     }
 }
+
+/// The grid CSV's `T_opt_bunch` names, per point, what `solve --json`'s `optimal.bunch`
+/// reads there (drive, order, `up_to_T`), and `up_to_T` means what it says on the
+/// switching instants: the drive's pulses go on to T (its last arc shorter than 0.1 T) or
+/// stop (an arc of at least 0.1 T after the bunch). The summary counts the certified
+/// relays on order-2 arcs the CSV names.
+#[test]
+fn the_csv_names_each_bunch_as_solve_reads_it_and_the_summary_counts_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("grid.csv");
+    let csv_arg = csv.to_str().unwrap();
+    let base = ["--l", "0.5", "--grid", "21"];
+    let out = cli(&[
+        &["sweep"],
+        &base[..],
+        &["--optimal", "--no-progress", "--csv", csv_arg],
+    ]
+    .concat());
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary = String::from_utf8_lossy(&out.stderr).into_owned();
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (c_bunch, c_pmp) = (col("T_opt_bunch"), col("T_opt_pmp_status"));
+    let (mut relays, mut to_t, mut certified) = (0, 0, 0);
+    let mut named = 0;
+    for line in lines {
+        let f: Vec<&str> = line.split(',').collect();
+        let ok = f[c_pmp] == "extremal" || f[c_pmp] == "singular";
+        certified += usize::from(ok);
+        if f[c_bunch].is_empty() {
+            continue;
+        }
+        named += 1;
+        if ok && f[c_bunch].contains("order2") {
+            relays += 1;
+            to_t += usize::from(f[c_bunch].ends_with("_to_T"));
+        }
+        let target = format!("{},{}", f[0], f[1]);
+        let out = cli(&[
+            &["solve", "--optimal", "--json", "--target", &target],
+            &base[..],
+        ]
+        .concat());
+        assert_eq!(out.status.code(), Some(0));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let o = &v["optimal"];
+        let b = &o["bunch"];
+        let d = b["drive"].as_u64().unwrap();
+        let up = b["up_to_T"].as_bool().unwrap();
+        let key = format!("M{d}_order{}{}", b["order"], if up { "_to_T" } else { "" });
+        assert_eq!(f[c_bunch], key, "at {target}");
+        let t = o["T"].as_f64().unwrap();
+        let sw: Vec<f64> = o[format!("M{d}_switches")]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s.as_f64().unwrap())
+            .collect();
+        let to = b["to"].as_f64().unwrap();
+        if up {
+            assert_eq!(to, t, "at {target}");
+            assert!(t - sw.last().unwrap() < 0.1 * t, "at {target}");
+        } else {
+            let next = sw.iter().copied().find(|&s| s > to).unwrap_or(t);
+            assert!(next - to >= 0.1 * t, "at {target}: {to} then {next}");
+        }
+    }
+    println!("{named} bunches named, {relays} certified relays on order-2 arcs ({to_t} up to T)");
+    assert!(
+        relays > 0,
+        "no certified relay on an order-2 arc on this grid"
+    );
+    let line =
+        format!("of them {relays} relays approximating a singular arc of order 2 ({to_t} up to T)");
+    assert!(summary.contains(&line), "{summary}");
+    assert!(
+        summary.contains(&format!("without them {} (", certified - relays)),
+        "{summary}"
+    );
+}

@@ -414,7 +414,8 @@ fn sweep_optimal_adds_the_columns_and_draws_the_gap() {
             "T_opt_singular_arcs",
             "T_opt_structure",
             "T_opt_second_order",
-            "T_opt_short_reason"
+            "T_opt_short_reason",
+            "T_opt_bunch"
         ]
     );
     for line in text.lines().skip(1) {

@@ -382,6 +382,16 @@ fn an_optimal_study_reports_the_gap_and_matches_the_optimal_sweep() {
     let share: f64 = col("three_switch_optimal_share").parse().unwrap();
     assert!((0.0..=1.0).contains(&share));
     assert!(col("certified").parse::<usize>().unwrap() <= 48);
+    // Certified relays on order-2 arcs, counted from the grid CSV's named bunches.
+    let (pi, bi) = (
+        rd.0.iter().position(|c| c == "T_opt_pmp_status").unwrap(),
+        rd.0.iter().position(|c| c == "T_opt_bunch").unwrap(),
+    );
+    let relays =
+        rd.1.iter()
+            .filter(|r| r[pi] == "extremal" && r[bi].starts_with("M") && r[bi].contains("_order2"))
+            .count();
+    assert_eq!(col("order2_relays").parse::<usize>().unwrap(), relays);
 }
 
 fn csv_rows(text: &str) -> (Vec<String>, Vec<Vec<String>>) {

@@ -12,7 +12,10 @@ shared with nothing of regionmap's search), zero torques for 1.3 times its T (no
 regionmap's either), regionmap's three-switch answer, and regionmap's optimum (a polish,
 which shows whether a better optimum lies next to it), the states of all four a straight
 line from start to target; and regionmap's optimum once more with the states its
-controls give on the mesh ("ours+x"). The best of them is compared with
+controls give on the mesh ("ours+x"), and that start once more as a warm start ("ours+w":
+IPOPT's barrier parameter and bound push near zero, so that the bang torques of the guess
+are not first pushed off their bounds, which from "ours+x" can lead IPOPT to another local
+optimum). The best of them is compared with
 regionmap's T_opt; switchings are counted by one rule on both sides, as sign changes of
 the torque read as + above half its bound, − below minus half, skipped in between (so a
 passage through a singular arc from one sign to the other counts as one, and a singular
@@ -142,7 +145,11 @@ def simulated_states(l, n, guess):
     return xs
 
 
-def transcribe(l, target, n, guess, states=None):
+# IPOPT options of the warm start ("ours+w"): the guess is kept on its bounds.
+WARM = {"bound_push": 1e-10, "bound_frac": 1e-10, "mu_init": 1e-9, "warm_start_init_point": "yes"}
+
+
+def transcribe(l, target, n, guess, states=None, warm=False):
     f = dynamics(l)
     opti = ca.Opti()
     X = opti.variable(4, n + 1)
@@ -174,7 +181,10 @@ def transcribe(l, target, n, guess, states=None):
         x0 = states[k] if states is not None else ca.DM([s * target[0], 0, s * target[1], 0])
         opti.set_initial(X[:, k], x0)
     opti.minimize(T)
-    opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "max_iter": 3000, "tol": 1e-10})
+    ipopt = {"print_level": 0, "max_iter": 3000, "tol": 1e-10}
+    if warm:
+        ipopt.update(WARM)
+    opti.solver("ipopt", {"print_time": False}, ipopt)
     try:
         sol = opti.solve()
     except RuntimeError:
@@ -251,16 +261,19 @@ def compare(job):
                "3sw": three_switch_guess(r, n), "ours": relay_guess(opt, n)}
     runs = {k: transcribe(l, tg, n, g) for k, g in guesses.items()}
     # Our optimum again, its states simulated rather than a straight line.
-    runs["ours_x"] = transcribe(l, tg, n, guesses["ours"], simulated_states(l, n, guesses["ours"]))
+    states = simulated_states(l, n, guesses["ours"])
+    runs["ours_x"] = transcribe(l, tg, n, guesses["ours"], states)
+    runs["ours_w"] = transcribe(l, tg, n, guesses["ours"], states, warm=True)
     print(f"l = {l}, target {tg}: done", file=sys.stderr, flush=True)
     return {"l": l, "target": tg, "r": r, "secs": secs, "runs": runs, "n": n}
 
 
 def report(rows, tol):
     print(f"{'l':>4} {'target':>22} | {'T 3sw':>9} {'T_opt':>9} {'sw':>6} {'2nd order':>20} {'ms':>5} | "
-          f"{'DT sec2':>9} {'DT zero':>9} {'DT 3sw':>9} {'DT ours':>9} {'ours+x':>9} {'sw DT':>6} | "
+          f"{'DT sec2':>9} {'DT zero':>9} {'DT 3sw':>9} {'DT ours':>9} {'ours+x':>9} {'ours+w':>9} {'sw DT':>6} | "
           f"{'T_opt-T_DT':>10} counts")
     worst, bad, short, disagree, failed, uncertified = -math.inf, [], [], [], [], []
+    order2 = []
     for row in rows:
         r, opt, runs = row["r"], row["r"]["optimal"], row["runs"]
         ok = [x for x in runs.values() if x]
@@ -282,6 +295,13 @@ def report(rows, tol):
             if shortest_arc(opt) < mesh:
                 verdict = f"pulse {shortest_arc(opt):.1e} < mesh {mesh:.1e}"
                 short.append((row["l"], row["target"], sw, dt["switches"], shortest_arc(opt), mesh))
+            elif (opt["pmp_status"] == "extremal" and (opt.get("bunch") or {}).get("order") == 2):
+                # A certified relay approximating a singular arc of order 2: its pulses stand
+                # for the arc's torque, which DT takes off the bounds; compare where.
+                b = opt["bunch"]
+                verdict = f"ours a relay on an order-2 arc of M{b['drive']}; DT singular {dt['singular']}"
+                order2.append((row["l"], row["target"], sw, dt["switches"], (b["drive"], b["from"], b["to"]),
+                               dt["singular"]))
             elif opt["pmp_status"] != "extremal":
                 # Our search ended short (switchings bunching where a singular arc lies):
                 # there is no extremal of ours to compare the counts of.
@@ -294,11 +314,13 @@ def report(rows, tol):
         so = opt.get("second_order", {}).get("status", "?")
         print(f"{row['l']:>4} {str(row['target']):>22} | {r['T']:>9.6f} {opt['T']:>9.6f} {str(sw):>6} {so:>20} "
               f"{1000 * row['secs']:>5.0f} | {fmt(runs['sec2']):>9} {fmt(runs['zero']):>9} {fmt(runs['3sw']):>9} "
-              f"{fmt(runs['ours']):>9} {fmt(runs['ours_x']):>9} {str(dt['switches']):>6} | {diff:>10.2e} {verdict}")
+              f"{fmt(runs['ours']):>9} {fmt(runs['ours_x']):>9} {fmt(runs['ours_w']) if 'ours_w' in runs else '-':>9} "
+              f"{str(dt['switches']):>6} | {diff:>10.2e} {verdict}")
     secs = sorted(row["secs"] for row in rows)
     print(f"\n{len(rows)} targets; IPOPT failed from every guess at {len(failed)}: {failed}")
     print(f"largest T_opt - T_DT: {worst:.2e}; above {tol:.0e} at {len(bad)}: {bad}")
-    print(f"switching counts agree at {len(rows) - len(failed) - len(short) - len(disagree) - len(uncertified)}; "
+    agree = len(rows) - len(failed) - len(short) - len(disagree) - len(uncertified) - len(order2)
+    print(f"switching counts agree at {agree}; "
           f"differ where a pulse is shorter than the DT mesh at {len(short)}:")
     for x in short:
         print(f"  l = {x[0]}, target {x[1]}: regionmap {x[2]}, DT {x[3]}, shortest arc {x[4]:.2e} < mesh {x[5]:.2e}")
@@ -306,6 +328,15 @@ def report(rows, tol):
     for x in uncertified:
         print(f"  l = {x[0]}, target {x[1]}: regionmap {x[2]} ({x[4]}), DT {x[3]}, DT's arcs off the bounds "
               f"(drive, from, to) {x[5]}")
+    print(f"differ where regionmap's optimum is a relay approximating a singular arc of order 2 at "
+          f"{len(order2)} (its bunch of switchings against DT's arcs off the bounds):")
+    for x in order2:
+        (d, lo, hi), arcs = x[4], [a for a in x[5] if a[0] == x[4][0]]
+        # DT's arcs rounded to 1e-3 and resolved on its mesh: inside the bunch within 0.02.
+        inside = bool(arcs) and all(lo - 0.02 <= a <= b <= hi + 0.02 for _, a, b in arcs)
+        print(f"  l = {x[0]}, target {x[1]}: regionmap {x[2]}, bunch (drive, from, to) "
+              f"({d}, {lo:.3f}, {hi:.3f}), DT {x[3]}, off the bounds {x[5]}"
+              f"{', inside the bunch' if inside else ', NOT inside the bunch'}")
     print(f"differ otherwise at {len(disagree)}: {disagree}")
     if secs:
         print(f"solve --optimal wall time: median {1000 * statistics.median(secs):.0f} ms, "

@@ -50,7 +50,7 @@ pub struct SweepArgs {
     /// Certify every point's answer with the maximum principle and search the true
     /// optimum (adds the CSV columns pmp_status, T_opt, M1_switch_count, M2_switch_count,
     /// gap, T_opt_pmp_status, T_opt_singular_arcs, T_opt_structure, T_opt_second_order,
-    /// T_opt_short_reason).
+    /// T_opt_short_reason, T_opt_bunch).
     #[arg(long)]
     pub optimal: bool,
     /// The optimum search.

@@ -173,6 +173,17 @@ pub fn optimal_summary(sweep: &Sweep) -> String {
             s.with_arc
         ),
     ];
+    let [n, to_t] = s.order_two_relays;
+    if n > 0 {
+        lines.push(format!(
+            "  of them {n} relays approximating a singular arc of order 2 ({to_t} up to T)"
+        ));
+        lines.push(format!(
+            "    whose chattering junctions are not computed; without them {} ({:.1} %)",
+            s.certified - n,
+            pct(s.certified - n)
+        ));
+    }
     if let (Some(_), Some(max)) = (s.short.first(), s.short.last()) {
         lines.push(format!(
             "  search ended short of an extremal at {} (violation max {max:.1e}, median {:.1e})",

@@ -78,8 +78,10 @@ pub fn grid_csv(sweep: &Sweep, scale: Option<Scale>) -> Vec<u8> {
 /// (`pmp_status`), the optimum found (`T_opt`, its sign changes per drive, `gap`), the
 /// optimum's own certificate, its number of singular arcs and its switching structure
 /// (`+-;+-+`: the pieces of M1, then of M2; `s` a singular arc), its second-order
-/// verdict, and why the search ended short of a certified extremal (empty where it did not).
-pub const OPTIMAL_HEADER: [&str; 10] = [
+/// verdict, why the search ended short of a certified extremal (empty where it did not),
+/// and where one drive's switchings bunch, what they approach ([`crate::optimal::Bunch::key`]:
+/// with a certified optimum, a relay approximating a singular arc of order 2).
+pub const OPTIMAL_HEADER: [&str; 11] = [
     "pmp_status",
     "T_opt",
     "M1_switch_count",
@@ -90,6 +92,7 @@ pub const OPTIMAL_HEADER: [&str; 10] = [
     "T_opt_structure",
     "T_opt_second_order",
     "T_opt_short_reason",
+    "T_opt_bunch",
 ];
 
 /// [`grid_csv`] streamed to a writer; with the [`OPTIMAL_HEADER`] columns when the sweep
@@ -176,6 +179,11 @@ pub fn write_grid_csv<W: Write>(
             row.push(
                 o.and_then(|o| o.short)
                     .map(|r| r.to_string())
+                    .unwrap_or_default(),
+            );
+            row.push(
+                o.and_then(|o| o.bunch.as_ref())
+                    .map(|b| b.key())
                     .unwrap_or_default(),
             );
         }

@@ -111,6 +111,7 @@ pub fn optimum_json(o: &Optimum, scale: Option<Scale>) -> Value {
             "drive": b.drive,
             "from": b.from,
             "to": b.to,
+            "up_to_T": b.up_to_t,
             "samples": b.samples,
             "order": b.order,
             "order_one_max": b.order_one_max,

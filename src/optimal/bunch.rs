@@ -35,6 +35,8 @@ pub struct Bunch {
     pub from: f64,
     /// Its last switching, or T where the bunch runs up to T.
     pub to: f64,
+    /// The bunch runs up to T (`to` is T): the drive chatters into the target.
+    pub up_to_t: bool,
     /// The arcs sampled (one point at the middle of each; not the last arc, where the
     /// bunch runs up to T).
     pub samples: usize,
@@ -66,6 +68,22 @@ impl Bunch {
             && -limit < lo
             && hi < limit
             && b4_lo.is_finite()
+    }
+
+    /// The bunch's name in the grid CSV's `T_opt_bunch` column: the drive and order,
+    /// `_to_T` where it runs up to T (`M2_order2`, `M2_order2_to_T`, `M1_order1`, …).
+    ///
+    /// ```
+    /// # use regionmap::optimal::Bunch;
+    /// # let b = |drive, order, up_to_t| Bunch { drive, from: 1.0, to: 2.0, up_to_t, samples: 3,
+    /// #     order_one_max: 0.0, order_one_torque_range: [0.0; 2], order_two_range: [-1.0; 2],
+    /// #     torque_range: [0.0; 2], limit: 1.0, order };
+    /// assert_eq!(b(2, 2, true).key(), "M2_order2_to_T");
+    /// assert_eq!(b(1, 1, false).key(), "M1_order1");
+    /// ```
+    pub fn key(&self) -> String {
+        let end = if self.up_to_t { "_to_T" } else { "" };
+        format!("M{}_order{}{end}", self.drive, self.order)
     }
 
     /// One clause for a note: where the bunch lies and what its coefficients say.
@@ -193,11 +211,8 @@ pub fn bunch(
     let sw = u.switches(d);
     let t_final = u.t_final();
     let from = sw[lo];
-    let to = if hi + 1 == sw.len() && t_final - sw[hi] < 0.1 * t_final {
-        t_final
-    } else {
-        sw[hi]
-    };
+    let up_to_t = hi + 1 == sw.len() && t_final - sw[hi] < 0.1 * t_final;
+    let to = if up_to_t { t_final } else { sw[hi] };
     let x0 = e.x0();
     let lam = c.lambda0.map(|v| v / c.hamiltonian);
     let mut z = [x0[0], x0[1], x0[2], x0[3], lam[0], lam[1], lam[2], lam[3]];
@@ -205,6 +220,7 @@ pub fn bunch(
         drive,
         from,
         to,
+        up_to_t,
         samples: 0,
         order_one_max: 0.0,
         order_one_torque_range: [f64::INFINITY, f64::NEG_INFINITY],

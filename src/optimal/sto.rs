@@ -93,6 +93,13 @@ impl Optimum {
         self.certificate.status.is_certified() && self.residual <= opts.residual_tol
     }
 
+    /// A certified relay whose switchings bunch on a singular arc of order 2: it meets the
+    /// certificate's tolerance as an approximation of that arc's chattering optimum, which
+    /// T bounds from above; the arc itself (with its chattering junctions) is not computed.
+    pub fn approximates_order_two_arc(&self) -> bool {
+        self.certificate.status.is_certified() && self.bunch.as_ref().is_some_and(|b| b.order == 2)
+    }
+
     /// Drops the dense costate samples (for grids).
     pub fn compact(&mut self) {
         self.certificate.samples = Vec::new();

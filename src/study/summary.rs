@@ -25,6 +25,8 @@ struct Row {
     t_s: Option<f64>,
     gap: Option<f64>,
     certified: bool,
+    /// Certified, a relay on a singular arc of order 2 (`T_opt_bunch`).
+    order2_relay: bool,
 }
 
 impl Grid {
@@ -42,6 +44,7 @@ impl Grid {
             need("T")?,
         );
         let (cts, cg, cp) = (col("T_s"), col("gap"), col("T_opt_pmp_status"));
+        let cb = col("T_opt_bunch");
         let mut rows = Vec::new();
         for (k, rec) in r.records().enumerate() {
             let rec = rec.map_err(|e| e.to_string())?;
@@ -56,6 +59,10 @@ impl Grid {
                 }
             };
             let status = PointStatus::from_str(field(cs)).map_err(|e| e.to_string())?;
+            let certified = cp
+                .map(field)
+                .and_then(|v| PmpStatus::from_str(v).ok())
+                .is_some_and(PmpStatus::is_certified);
             rows.push(Row {
                 phi: [
                     value(Some(c1))?.ok_or("empty phi1_T")?,
@@ -66,10 +73,8 @@ impl Grid {
                 t: value(Some(ct))?,
                 t_s: value(cts)?,
                 gap: value(cg)?,
-                certified: cp
-                    .map(field)
-                    .and_then(|v| PmpStatus::from_str(v).ok())
-                    .is_some_and(PmpStatus::is_certified),
+                certified,
+                order2_relay: certified && cb.map(field).is_some_and(|v| v.contains("_order2")),
             });
         }
         Ok(Grid { rows })
@@ -129,6 +134,7 @@ fn header(study: &Study, si: bool) -> Vec<String> {
         h.extend(
             [
                 "certified",
+                "order2_relays",
                 "gap_median",
                 "gap_max",
                 "three_switch_optimal_share",
@@ -141,7 +147,8 @@ fn header(study: &Study, si: bool) -> Vec<String> {
 
 /// `summary.csv`: one row per job in order: its parameters, its status, its grid points
 /// by status, T over the solved targets (the start excluded) and, with `optimal`, the
-/// points whose optimum is certified, the gap's median and maximum and the share of
+/// points whose optimum is certified (and of them, the relays approximating a singular
+/// arc of order 2), the gap's median and maximum and the share of
 /// targets with a gap whose three-switch control is optimal (certified optimum, gap ≤
 /// [`SUMMARY_THREE_SWITCH_GAP`]).
 pub fn summary_csv(study: &Study, entries: &[Entry], grids: &[Grid]) -> Vec<u8> {
@@ -188,6 +195,7 @@ pub fn summary_csv(study: &Study, entries: &[Entry], grids: &[Grid]) -> Vec<u8> 
         if study.settings.optimal {
             let gaps: Vec<&Row> = g.rows.iter().filter(|r| r.gap.is_some()).collect();
             row.push(g.rows.iter().filter(|r| r.certified).count().to_string());
+            row.push(g.rows.iter().filter(|r| r.order2_relay).count().to_string());
             let [_, median, max] = stats(gaps.iter().filter_map(|r| r.gap).collect());
             row.extend([opt(median), opt(max)]);
             let optimal = gaps

@@ -446,6 +446,9 @@ pub struct OptimalSummary {
     pub certified: usize,
     /// Of those, with a singular arc.
     pub with_arc: usize,
+    /// Of those, relays approximating a singular arc of order 2 (not computed), and how
+    /// many of these run up to T ([`crate::optimal::Optimum::approximates_order_two_arc`]).
+    pub order_two_relays: [usize; 2],
     /// Remaining violations where the search ended short of an extremal.
     pub short: Vec<f64>,
     /// Those points by why the search ended short.
@@ -477,6 +480,7 @@ impl Sweep {
             pmp: [0; 3],
             certified: 0,
             with_arc: 0,
+            order_two_relays: [0; 2],
             short: Vec::new(),
             short_reasons: Default::default(),
             worst_gap: None,
@@ -494,6 +498,11 @@ impl Sweep {
                 if o.certificate.status.is_certified() {
                     s.certified += 1;
                     s.with_arc += usize::from(o.singular.is_some());
+                    if o.approximates_order_two_arc() {
+                        s.order_two_relays[0] += 1;
+                        s.order_two_relays[1] +=
+                            usize::from(o.bunch.as_ref().is_some_and(|b| b.up_to_t));
+                    }
                 } else {
                     s.short.push(o.certificate.max_violation);
                     if let Some(r) = o.short {
