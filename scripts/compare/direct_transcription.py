@@ -7,7 +7,7 @@ sharing no code with regionmap. Time is scaled, t = s·T, s in [0, 1], with N co
 intervals, piecewise-constant controls |M1| <= M1max, |M2| <= 1, four RK4 substeps per
 interval, rest-to-rest boundary conditions, objective T.
 
-IPOPT is started from five guesses: the section-2 closed form (the paper's own guess,
+IPOPT is started from six guesses: the section-2 closed form (the paper's own guess,
 shared with nothing of regionmap's search), zero torques for 1.3 times its T (nothing of
 regionmap's either), regionmap's three-switch answer, and regionmap's optimum (a polish,
 which shows whether a better optimum lies next to it), the states of all four a straight
