@@ -330,6 +330,58 @@ fn at_l_0_5_target_1_m3_the_optimum_has_a_singular_arc_of_m1() {
 }
 
 #[test]
+fn a_singular_torque_beyond_its_bound_at_the_entry_becomes_a_bang_arc() {
+    // l = 0.5, (π/3, −11π/15), a point of the 61×61 lattice where M1's switchings bunch up
+    // to T. Shooting from the bunch converges to an arc whose singular torque leaves
+    // [−2, 2] after its entry (up to 8.4), which is no extremal; with that end of the arc
+    // cut off as a bang arc at +2 (M1 switching to +2 where the arc began), the singular
+    // extremal certifies.
+    let arm = Arm::paper().with_l(0.5).unwrap();
+    let target = [1.0471975511965976, -2.3038346126325147];
+    let e = Endpoints::from_origin(target);
+    let (u, t3) = best_relay(&arm, &e);
+    let mut dense = optimal::OptimumOptions::default();
+    dense.certify.samples_per_unit = 4000.0;
+    let o = optimal::optimize(&arm, &e, &u, &dense).unwrap();
+    assert_eq!(
+        o.certificate.status,
+        PmpStatus::Extremal,
+        "{:?}",
+        o.certificate.reason
+    );
+    let s = o.singular.as_ref().expect("a singular arc");
+    let arc = &s.control.arc;
+    assert_eq!(arc.drive, 1);
+    assert!(o.residual <= 1e-9 && o.certificate.hamiltonian_drift < 1e-8);
+    assert!(arc.kelley_min > 0.0);
+    assert!(arc.torque_range[0] > -2.0 && arc.torque_range[1] < 2.0);
+    // Entered from a bang arc at +2 (the cut-off end).
+    assert_eq!(arc.sign_before, 1);
+    // Relay controls approach it from above.
+    assert!(o.t_final < o.control.t_final() && o.control.t_final() - o.t_final < 1e-4);
+    assert!(o.t_final < t3);
+    // Direct transcription (scripts/compare, CasADi + IPOPT, N = 200, the same T from all
+    // six starts): T = 1.582803, M1 off its bounds on [1.298, 1.583] (the last bang arc,
+    // 0.006 long, is shorter than the mesh, 0.008).
+    assert!((arc.t_entry - 1.298).abs() < 0.016, "entry {}", arc.t_entry);
+    assert!(o.t_final <= 1.582803 + 1e-4 && (o.t_final - 1.582803).abs() < 1e-4);
+    // The torque history, re-simulated by another integrator, meets the target.
+    let x = resimulate_singular(&arm, &o);
+    let r = [x[0] - target[0], x[1], x[2] - target[1], x[3]];
+    assert!(r.iter().all(|v| v.abs() < 1e-9), "{r:?}");
+    // Central symmetry, and a tighter tolerance changes T by less than 1e-9.
+    let (v, _) = best_relay(&arm, &e.mirrored());
+    let m = optimal::optimize(&arm, &e.mirrored(), &v, &Default::default()).unwrap();
+    assert!(m.singular.is_some() && (m.t_final - o.t_final).abs() < 1e-9);
+    let tight = optimal::OptimumOptions {
+        tol: Tolerance::uniform(1e-13),
+        ..Default::default()
+    };
+    let t = optimal::optimize(&arm, &e, &u, &tight).unwrap();
+    assert!(t.singular.is_some() && (t.t_final - o.t_final).abs() < 1e-9);
+}
+
+#[test]
 fn the_costate_sign_is_fixed_by_h_nonnegative() {
     // At l = 0.5, target (π, −4π/3), sign agreement alone would pick the costate with
     // H < 0 (σ1 "wrong" only near t = 0); the maximum principle requires H ≥ 0, and with

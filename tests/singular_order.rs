@@ -187,15 +187,17 @@ fn agrees(range: [f64; 2], values: impl Iterator<Item = f64>) {
 
 #[test]
 fn an_m1_bunch_of_order_1_is_not_called_order_2_and_mirrors() {
-    // l = 0.5, (1.047198, −2.303835): M1's switchings bunch up to T; the order-1 torque
-    // leaves the bound ±2 there, so regionmap's order-1 solver finds no arc.
-    let target = [1.0471975511965976, -2.3038346126325147];
+    // l = 0.5, (1.884956, −2.722714): M1's switchings bunch (order 1); the shooting finds
+    // an arc whose torque passes the bound ±2 at its entry, and no extremal with that end
+    // cut off as a bang arc: the search ends short there.
+    let target = [1.8849555921538759, -2.7227136331111543];
     let (arm, e, o) = optimum(target);
     assert_eq!(o.short, Some(ShortReason::MaxSwitchings), "{:?}", o.note);
     let b = o.bunch.clone().expect("the bunch");
     assert_eq!((b.drive, b.order), (1, 1));
     let rows = probe(&arm, &e, &o.control, o.certificate.lambda0, 0, b.from, b.to);
-    let inner = &rows[..rows.len() - 1];
+    // Every arc of the bunch is sampled but the last where the bunch runs up to T.
+    let inner = &rows[..rows.len() - usize::from(b.up_to_t)];
     assert_eq!(inner.len(), b.samples);
     for r in inner {
         println!("t {:.4}: B {:+.3e}, M1* (order 1) {:+.4}", r[0], r[1], r[2]);

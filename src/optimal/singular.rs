@@ -14,7 +14,9 @@
 //! normalisation `H(0) = 1`. Newton with a finite-difference Jacobian and backtracking.
 //! The result is checked by re-simulation at the verification tolerance: end conditions,
 //! signs of σ on the bang arcs, `|M_d| ≤ M_d⁰` on the arc, `H` constant, and the
-//! generalised Legendre–Clebsch (Kelley) condition `B ≥ 0`.
+//! generalised Legendre–Clebsch (Kelley) condition `B ≥ 0`. Where the singular torque of
+//! a solution leaves `±M_d⁰` at an end of its arc, that end is cut off as a bang arc and
+//! the shape solved again.
 
 // Stage-like index formulas read best with explicit indices.
 #![allow(clippy::needless_range_loop)]
@@ -214,6 +216,15 @@ impl Shape {
     fn own<'p>(&self, p: &'p [f64]) -> (&'p [f64], &'p [f64]) {
         let a = 7 + self.n_before;
         (&p[7..a], &p[a..a + self.n_after])
+    }
+    /// Sign of the singular drive's bang arc before the entry.
+    fn entry_sign(&self) -> i8 {
+        let s = self.first[self.d];
+        if self.n_before.is_multiple_of(2) {
+            s
+        } else {
+            -s
+        }
     }
     fn other<'p>(&self, p: &'p [f64]) -> &'p [f64] {
         &p[7 + self.n_before + self.n_after..]
@@ -691,7 +702,112 @@ pub fn singular_extremal(
     if !shape.ordered(&p) {
         return None;
     }
-    solve_shape(arm, e, &shape, p, opts)
+    let s = solve_shape(arm, e, &shape, p, opts)?;
+    Some(with_saturated_ends(arm, e, s, opts))
+}
+
+/// Rounds in which a singular solution whose torque leaves its bounds is re-solved with
+/// its saturated ends cut ([`saturated_ends`]).
+const SATURATION_REPAIRS: usize = 2;
+
+/// Where the singular torque of `s` leaves `±M_d⁰` at an end of its arc, that end is cut
+/// off the arc ([`saturated_ends`]) and the shape re-solved, for up to
+/// [`SATURATION_REPAIRS`] rounds: the first extremal found, else `s` as it was.
+fn with_saturated_ends(
+    arm: &Arm,
+    e: &Endpoints,
+    s: SingularSolution,
+    opts: &OptimumOptions,
+) -> SingularSolution {
+    let mut current = s.clone();
+    for _ in 0..SATURATION_REPAIRS {
+        let (shape, p) = layout(&current.control);
+        let mut next = None;
+        for (shape, p) in saturated_ends(arm, e, &shape, &p, opts) {
+            let Some(n) = solve_shape(arm, e, &shape, p, opts) else {
+                continue;
+            };
+            if n.certificate.status == PmpStatus::Extremal {
+                return n;
+            }
+            next.get_or_insert(n);
+        }
+        let Some(n) = next else { break };
+        current = n;
+    }
+    s
+}
+
+/// Shapes and unknowns of `p` with each end of its arc where the singular torque lies
+/// beyond `±M_d⁰` cut off the arc, which then begins (ends) where the torque crosses into
+/// the bounds: first with the cut part a bang arc at that bound (the drive switches at
+/// the old entry or exit where the signs differ), then with it a bang arc of the
+/// neighbouring arc's sign. None where neither end is saturated, or the whole arc is.
+fn saturated_ends(
+    arm: &Arm,
+    e: &Endpoints,
+    shape: &Shape,
+    p: &[f64],
+    opts: &OptimumOptions,
+) -> Vec<(Shape, Vec<f64>)> {
+    let (t_final, te, tx) = (p[4], p[5], p[6]);
+    let dt = t_final / (opts.certify.samples_per_unit * t_final).max(64.0);
+    let Some(pass) = shoot(arm, e, shape, p, opts.tol, dt) else {
+        return Vec::new();
+    };
+    let d = shape.d;
+    let lim = shape.limits[d];
+    let arc: Vec<(f64, f64)> = pass
+        .samples
+        .iter()
+        .filter(|(_, _, m)| m[d].is_none())
+        .map(|(t, z, m)| (*t, ZFlow::of(arm, shape, *m).torques(z).2))
+        .collect();
+    let inside = |u: f64| u.abs() <= lim;
+    let (Some(first_in), Some(last_in)) = (
+        arc.iter().position(|&(_, u)| inside(u)),
+        arc.iter().rposition(|&(_, u)| inside(u)),
+    ) else {
+        return Vec::new();
+    };
+    let (entry_out, exit_out) = (first_in > 0, last_in + 1 < arc.len());
+    if !entry_out && !exit_out {
+        return Vec::new();
+    }
+    let (before, after) = shape.own(p);
+    let sign_before = shape.entry_sign();
+    let sign = |u: f64| if u >= 0.0 { 1i8 } else { -1i8 };
+    let cut = |at_bound: bool| {
+        let (mut before, mut after) = (before.to_vec(), after.to_vec());
+        let (mut new_te, mut new_tx, mut exit_sign) = (te, tx, shape.exit_sign);
+        if entry_out {
+            new_te = arc[first_in].0;
+            if at_bound && sign(arc[0].1) != sign_before {
+                before.push(te);
+            }
+        }
+        if exit_out {
+            new_tx = arc[last_in].0;
+            let s = sign(arc[arc.len() - 1].1);
+            if at_bound && s != exit_sign {
+                after.insert(0, tx);
+                exit_sign = s;
+            }
+        }
+        let new_shape = Shape {
+            exit_sign,
+            n_before: before.len(),
+            n_after: after.len(),
+            ..shape.clone()
+        };
+        let mut q = p[..4].to_vec();
+        q.extend([t_final, new_te, new_tx]);
+        q.extend(before);
+        q.extend(after);
+        q.extend_from_slice(shape.other(p));
+        new_shape.ordered(&q).then_some((new_shape, q))
+    };
+    [cut(true), cut(false)].into_iter().flatten().collect()
 }
 
 /// The singular extremal `s` of a neighbouring target, continued to `e` by Newton from its
@@ -934,11 +1050,7 @@ fn check(
                 drive: d + 1,
                 t_entry: te,
                 t_exit: tx,
-                sign_before: if before.len() % 2 == 0 {
-                    shape.first[d]
-                } else {
-                    -shape.first[d]
-                },
+                sign_before: shape.entry_sign(),
                 sign_after: shape.exit_sign,
                 torque_range,
                 kelley_min: kelley_n,
