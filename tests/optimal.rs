@@ -271,12 +271,17 @@ fn resimulate_singular(arm: &Arm, o: &optimal::Optimum) -> [f64; 4] {
     x
 }
 
-#[test]
-fn at_l_0_5_target_1_m3_the_optimum_has_a_singular_arc_of_m1() {
+/// The optimum at `target` (l = 0.5) from the best three-switch relay, with dense samples of
+/// the singular torque, and what every certified singular optimum of M1 must satisfy:
+/// extremal, end conditions, constant H, Kelley condition, torque inside ±2, below every
+/// relay control (which approach it from above) and the three-switch T; its torque history
+/// re-simulated by another integrator (to the interpolation error of the samples, O(h³) =
+/// 1e-10 at h = 2.5e-4) meets the target; the mirrored target has the same optimum; a
+/// tighter tolerance changes T by less than 1e-9.
+fn checked_singular_optimum(target: [f64; 2]) -> optimal::Optimum {
     let arm = Arm::paper().with_l(0.5).unwrap();
-    let e = Endpoints::from_origin([1.0, -3.0]);
+    let e = Endpoints::from_origin(target);
     let (u, t3) = best_relay(&arm, &e);
-    // Dense samples of the singular torque for the re-simulation below.
     let mut dense = optimal::OptimumOptions::default();
     dense.certify.samples_per_unit = 4000.0;
     let o = optimal::optimize(&arm, &e, &u, &dense).unwrap();
@@ -290,31 +295,19 @@ fn at_l_0_5_target_1_m3_the_optimum_has_a_singular_arc_of_m1() {
         o.certificate.reason
     );
     assert!(o.residual <= 1e-9 && o.certificate.hamiltonian_drift < 1e-8);
-    // Order-1 singular arc: generalised Legendre–Clebsch condition, torque inside its bounds.
     assert!(arc.kelley_min > 0.0);
     assert!(arc.torque_range[0] > -2.0 && arc.torque_range[1] < 2.0);
-    // Every relay control is admissible: the chattering one approaches T from above.
     assert!(o.t_final < o.control.t_final() && o.control.t_final() - o.t_final < 1e-4);
     assert!(o.t_final < t3);
-    // Direct transcription (scripts/compare, CasADi + IPOPT, N = 200): T = 1.717133, M1
-    // off its bounds on [1.168, 1.477], sign changes [3, 1]. The mesh places the arc to
-    // within two intervals (0.017); T_DT is an upper bound up to its O(h²) error.
-    assert!((arc.t_entry - 1.168).abs() < 0.017 && (arc.t_exit - 1.477).abs() < 0.017);
-    assert!((o.t_final - 1.717133).abs() < 1e-4);
-    assert_eq!(o.switch_counts(), [3, 1]);
-    // The reported torque history, re-simulated by another integrator, meets the target
-    // (to the interpolation error of the samples, O(h³) = 1e-10 at h = 2.5e-4).
     let x = resimulate_singular(&arm, &o);
-    let r = [x[0] - 1.0, x[1], x[2] + 3.0, x[3]];
+    let r = [x[0] - target[0], x[1], x[2] - target[1], x[3]];
     eprintln!("re-simulated end-state error {r:?}");
     assert!(r.iter().all(|v| v.abs() < 1e-9), "{r:?}");
-    // Central symmetry: the mirrored target has the same optimum.
     let (v, _) = best_relay(&arm, &e.mirrored());
     let m = optimal::optimize(&arm, &e.mirrored(), &v, &Default::default()).unwrap();
     let ms = m.singular.as_ref().expect("a singular arc, mirrored");
     assert!((m.t_final - o.t_final).abs() < 1e-9);
     assert!((ms.control.arc.t_entry - arc.t_entry).abs() < 1e-7);
-    // A tighter tolerance changes T by less than 1e-9.
     let tight = optimal::OptimumOptions {
         tol: Tolerance::uniform(1e-13),
         ..Default::default()
@@ -327,6 +320,19 @@ fn at_l_0_5_target_1_m3_the_optimum_has_a_singular_arc_of_m1() {
         t.t_final,
         o.t_final
     );
+    o
+}
+
+#[test]
+fn at_l_0_5_target_1_m3_the_optimum_has_a_singular_arc_of_m1() {
+    let o = checked_singular_optimum([1.0, -3.0]);
+    let arc = &o.singular.as_ref().unwrap().control.arc;
+    // Direct transcription (scripts/compare, CasADi + IPOPT, N = 200): T = 1.717133, M1
+    // off its bounds on [1.168, 1.477], sign changes [3, 1]. The mesh places the arc to
+    // within two intervals (0.017); T_DT is an upper bound up to its O(h²) error.
+    assert!((arc.t_entry - 1.168).abs() < 0.017 && (arc.t_exit - 1.477).abs() < 0.017);
+    assert!((o.t_final - 1.717133).abs() < 1e-4);
+    assert_eq!(o.switch_counts(), [3, 1]);
 }
 
 #[test]
@@ -336,49 +342,15 @@ fn a_singular_torque_beyond_its_bound_at_the_entry_becomes_a_bang_arc() {
     // [−2, 2] after its entry (up to 8.4), which is no extremal; with that end of the arc
     // cut off as a bang arc at +2 (M1 switching to +2 where the arc began), the singular
     // extremal certifies.
-    let arm = Arm::paper().with_l(0.5).unwrap();
-    let target = [1.0471975511965976, -2.3038346126325147];
-    let e = Endpoints::from_origin(target);
-    let (u, t3) = best_relay(&arm, &e);
-    let mut dense = optimal::OptimumOptions::default();
-    dense.certify.samples_per_unit = 4000.0;
-    let o = optimal::optimize(&arm, &e, &u, &dense).unwrap();
-    assert_eq!(
-        o.certificate.status,
-        PmpStatus::Extremal,
-        "{:?}",
-        o.certificate.reason
-    );
-    let s = o.singular.as_ref().expect("a singular arc");
-    let arc = &s.control.arc;
-    assert_eq!(arc.drive, 1);
-    assert!(o.residual <= 1e-9 && o.certificate.hamiltonian_drift < 1e-8);
-    assert!(arc.kelley_min > 0.0);
-    assert!(arc.torque_range[0] > -2.0 && arc.torque_range[1] < 2.0);
+    let o = checked_singular_optimum([1.0471975511965976, -2.3038346126325147]);
+    let arc = &o.singular.as_ref().unwrap().control.arc;
     // Entered from a bang arc at +2 (the cut-off end).
     assert_eq!(arc.sign_before, 1);
-    // Relay controls approach it from above.
-    assert!(o.t_final < o.control.t_final() && o.control.t_final() - o.t_final < 1e-4);
-    assert!(o.t_final < t3);
     // Direct transcription (scripts/compare, CasADi + IPOPT, N = 200, the same T from all
     // six starts): T = 1.582803, M1 off its bounds on [1.298, 1.583] (the last bang arc,
     // 0.006 long, is shorter than the mesh, 0.008).
     assert!((arc.t_entry - 1.298).abs() < 0.016, "entry {}", arc.t_entry);
     assert!(o.t_final <= 1.582803 + 1e-4 && (o.t_final - 1.582803).abs() < 1e-4);
-    // The torque history, re-simulated by another integrator, meets the target.
-    let x = resimulate_singular(&arm, &o);
-    let r = [x[0] - target[0], x[1], x[2] - target[1], x[3]];
-    assert!(r.iter().all(|v| v.abs() < 1e-9), "{r:?}");
-    // Central symmetry, and a tighter tolerance changes T by less than 1e-9.
-    let (v, _) = best_relay(&arm, &e.mirrored());
-    let m = optimal::optimize(&arm, &e.mirrored(), &v, &Default::default()).unwrap();
-    assert!(m.singular.is_some() && (m.t_final - o.t_final).abs() < 1e-9);
-    let tight = optimal::OptimumOptions {
-        tol: Tolerance::uniform(1e-13),
-        ..Default::default()
-    };
-    let t = optimal::optimize(&arm, &e, &u, &tight).unwrap();
-    assert!(t.singular.is_some() && (t.t_final - o.t_final).abs() < 1e-9);
 }
 
 #[test]

@@ -219,12 +219,7 @@ impl Shape {
     }
     /// Sign of the singular drive's bang arc before the entry.
     fn entry_sign(&self) -> i8 {
-        let s = self.first[self.d];
-        if self.n_before.is_multiple_of(2) {
-            s
-        } else {
-            -s
-        }
+        flipped(self.first[self.d], self.n_before)
     }
     fn other<'p>(&self, p: &'p [f64]) -> &'p [f64] {
         &p[7 + self.n_before + self.n_after..]
@@ -681,12 +676,11 @@ pub fn singular_extremal(
     let te = (sw[lo] - 0.5 * spacing).max(0.5 * sw[lo]);
     // Generically a short bang arc follows the exit even when the chattering runs up to T.
     let tx = (sw[hi] + 0.5 * spacing).min(0.5 * (sw[hi] + u.t_final()));
-    let flip = |s: i8, k: usize| if k.is_multiple_of(2) { s } else { -s };
     let first = u.first_sign();
     let shape = Shape {
         d: drive,
         first,
-        exit_sign: flip(first[drive], hi + 1),
+        exit_sign: flipped(first[drive], hi + 1),
         limits: u.limits(),
         n_before: lo,
         n_after: sw.len() - hi - 1,
@@ -704,6 +698,16 @@ pub fn singular_extremal(
     }
     let s = solve_shape(arm, e, &shape, p, opts)?;
     Some(with_saturated_ends(arm, e, s, opts))
+}
+
+/// A bang sign `s` after `k` switchings.
+fn flipped(s: i8, k: usize) -> i8 {
+    if k.is_multiple_of(2) { s } else { -s }
+}
+
+/// The spacing of the samples a checking pass records over `[0, t_final]`.
+fn sample_step(t_final: f64, opts: &OptimumOptions) -> f64 {
+    t_final / (opts.certify.samples_per_unit * t_final).max(64.0)
 }
 
 /// Rounds in which a singular solution whose torque leaves its bounds is re-solved with
@@ -751,7 +755,7 @@ fn saturated_ends(
     opts: &OptimumOptions,
 ) -> Vec<(Shape, Vec<f64>)> {
     let (t_final, te, tx) = (p[4], p[5], p[6]);
-    let dt = t_final / (opts.certify.samples_per_unit * t_final).max(64.0);
+    let dt = sample_step(t_final, opts);
     let Some(pass) = shoot(arm, e, shape, p, opts.tol, dt) else {
         return Vec::new();
     };
@@ -910,7 +914,7 @@ fn check(
 ) -> Option<SingularSolution> {
     let verify = verification_tol(opts.tol);
     let t_final = p[4];
-    let dt = t_final / (opts.certify.samples_per_unit * t_final).max(64.0);
+    let dt = sample_step(t_final, opts);
     let pass = shoot(arm, e, shape, p, verify, dt)?;
     let residual = max_abs(&pass.residual[..4]);
     let d = shape.d;
