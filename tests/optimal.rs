@@ -354,6 +354,34 @@ fn a_singular_torque_beyond_its_bound_at_the_entry_becomes_a_bang_arc() {
 }
 
 #[test]
+fn a_cut_entry_whose_switch_would_sit_at_a_double_zero_of_sigma_starts_off_it() {
+    // l = 0.5, (3π/5, −13π/15), a point of the 61×61 lattice where M1's switchings bunch
+    // (order 1). The arc found from the bunch has its singular torque above +2 at its
+    // entry (2.05); cut off there as a bang arc at +2, with M1 switching to +2 at the old
+    // entry, where σ1 = σ1' = 0, Newton does not converge (the search ended short there in
+    // `solve` and the sweep, and from the three-switch control at the mirrored target);
+    // started halfway along the cut part, it converges to a singular extremal entered
+    // from a short bang arc at +2.
+    let o = checked_singular_optimum([1.8849555921538759, -2.7227136331111543]);
+    let s = o.singular.as_ref().unwrap();
+    let arc = &s.control.arc;
+    assert_eq!(arc.sign_before, 1);
+    // M1 switches to +2 shortly before the entry.
+    let to_plus = *s.control.switches[0].last().unwrap();
+    assert!(
+        to_plus < arc.t_entry && arc.t_entry - to_plus < 0.01,
+        "{to_plus}"
+    );
+    // Direct transcription (scripts/compare, CasADi + IPOPT, N = 200, the same T from all
+    // six starts): T = 1.835430, M1 off its bounds on [0.982, 1.23] (the torque enters
+    // near +2: DT's bound threshold places the entry later), sign changes [3, 1].
+    assert!((arc.t_entry - 0.982).abs() < 0.02, "entry {}", arc.t_entry);
+    assert!((arc.t_exit - 1.23).abs() < 0.02, "exit {}", arc.t_exit);
+    assert!(o.t_final <= 1.835430 + 1e-4 && (o.t_final - 1.835430).abs() < 1e-4);
+    assert_eq!(o.switch_counts(), [3, 1]);
+}
+
+#[test]
 fn the_costate_sign_is_fixed_by_h_nonnegative() {
     // At l = 0.5, target (π, −4π/3), sign agreement alone would pick the costate with
     // H < 0 (σ1 "wrong" only near t = 0); the maximum principle requires H ≥ 0, and with

@@ -13,7 +13,7 @@
 //!   with finitely many switchings, and not the order-1 arc regionmap computes.
 //!   regionmap's own reading of the bunch (`optimal::bunch`, exact derivatives) must name
 //!   it so (`order2_singular_arc`), with the same torques.
-//! - l = 0.5, (1.047198, −2.303835): M1's switchings bunch, of order 1 by the independent
+//! - l = 0.5, (0.628319, −2π): M1's switchings bunch up to T, of order 1 by the independent
 //!   derivatives; regionmap must not call it order 2, and its order-1 torques must agree.
 
 use regionmap::control::Relay;
@@ -29,14 +29,18 @@ fn sigma(arm: &Arm, z: &Z, d: usize) -> f64 {
     switching_function(arm, &[z[0], z[1], z[2], z[3]], &[z[4], z[5], z[6], z[7]], d)
 }
 
-/// `(σ_d'', σ_d'''')` along the flow with `m` held (central differences, step `h`).
+/// `(σ_d'', σ_d'''')` along the flow with `m` held, by central differences of step `h`;
+/// `σ_d''` Richardson-extrapolated from steps `h` and `h/2` (its `O(h²)` error put the
+/// order-1 torque off by 3e-3 of it where that torque is large; `σ_d''''` at step `h`
+/// alone, as a smaller step would amplify its rounding by 16).
 fn derivatives(arm: &Arm, z: &Z, m: [f64; 2], d: usize, h: f64) -> (f64, f64) {
-    let s: Vec<f64> = (-2..=2)
-        .map(|k| sigma(arm, &advance(arm, z, m, k as f64 * h), d))
-        .collect();
+    let at = |k: f64| sigma(arm, &advance(arm, z, m, k), d);
+    let s: Vec<f64> = (-2..=2).map(|k| at(k as f64 * h)).collect();
     let d2 = (s[1] - 2.0 * s[2] + s[3]) / (h * h);
     let d4 = (s[0] - 4.0 * s[1] + 6.0 * s[2] - 4.0 * s[3] + s[4]) / h.powi(4);
-    (d2, d4)
+    let g = 0.5 * h;
+    let d2_half = (at(-g) - 2.0 * s[2] + at(g)) / (g * g);
+    ((4.0 * d2_half - d2) / 3.0, d4)
 }
 
 /// At the middle of every arc of `u` on `[from, to]`: `(t, B, M*₁, B₄, M*₂)` of drive `d`,
@@ -187,12 +191,12 @@ fn agrees(range: [f64; 2], values: impl Iterator<Item = f64>) {
 
 #[test]
 fn an_m1_bunch_of_order_1_is_not_called_order_2_and_mirrors() {
-    // l = 0.5, (1.884956, −2.722714): M1's switchings bunch (order 1); the shooting finds
-    // an arc whose torque passes the bound ±2 at its entry, and no extremal with that end
-    // cut off as a bang arc: the search ends short there.
-    let target = [1.8849555921538759, -2.7227136331111543];
+    // l = 0.5, (0.628319, −2π): M1's switchings bunch up to T (order 1), where the
+    // order-1 torque leaves the bound ±2: no singular extremal of one arc, and the needles
+    // gain next to nothing: the search ends short there.
+    let target = [0.6283185307179586, -std::f64::consts::TAU];
     let (arm, e, o) = optimum(target);
-    assert_eq!(o.short, Some(ShortReason::MaxSwitchings), "{:?}", o.note);
+    assert_eq!(o.short, Some(ShortReason::NegligibleGain), "{:?}", o.note);
     let b = o.bunch.clone().expect("the bunch");
     assert_eq!((b.drive, b.order), (1, 1));
     let rows = probe(&arm, &e, &o.control, o.certificate.lambda0, 0, b.from, b.to);

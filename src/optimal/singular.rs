@@ -746,7 +746,10 @@ fn with_saturated_ends(
 /// beyond `±M_d⁰` cut off the arc, which then begins (ends) where the torque crosses into
 /// the bounds: first with the cut part a bang arc at that bound (the drive switches at
 /// the old entry or exit where the signs differ), then with it a bang arc of the
-/// neighbouring arc's sign. None where neither end is saturated, or the whole arc is.
+/// neighbouring arc's sign, then at the bound again with that switch started halfway
+/// along the cut part (at the old entry or exit σ_d = σ_d' = 0: a double zero, from
+/// which Newton can fail to place the switch). None where neither end is saturated, or
+/// the whole arc is.
 fn saturated_ends(
     arm: &Arm,
     e: &Endpoints,
@@ -781,21 +784,27 @@ fn saturated_ends(
     let (before, after) = shape.own(p);
     let sign_before = shape.entry_sign();
     let sign = |u: f64| if u >= 0.0 { 1i8 } else { -1i8 };
-    let cut = |at_bound: bool| {
+    // Where the cut part's bound differs from the neighbouring arc's sign, the drive
+    // switches between them.
+    let entry_switch = entry_out && sign(arc[0].1) != sign_before;
+    let exit_sign_cut = sign(arc[arc.len() - 1].1);
+    let exit_switch = exit_out && exit_sign_cut != shape.exit_sign;
+    // The cut part a bang arc at the bound (`at_bound`), such a switch the fraction `w`
+    // of the way from the old end of the arc to the new.
+    let cut = |at_bound: bool, w: f64| {
         let (mut before, mut after) = (before.to_vec(), after.to_vec());
         let (mut new_te, mut new_tx, mut exit_sign) = (te, tx, shape.exit_sign);
         if entry_out {
             new_te = arc[first_in].0;
-            if at_bound && sign(arc[0].1) != sign_before {
-                before.push(te);
+            if at_bound && entry_switch {
+                before.push(te + w * (new_te - te));
             }
         }
         if exit_out {
             new_tx = arc[last_in].0;
-            let s = sign(arc[arc.len() - 1].1);
-            if at_bound && s != exit_sign {
-                after.insert(0, tx);
-                exit_sign = s;
+            if at_bound && exit_switch {
+                after.insert(0, tx + w * (new_tx - tx));
+                exit_sign = exit_sign_cut;
             }
         }
         let new_shape = Shape {
@@ -811,7 +820,14 @@ fn saturated_ends(
         q.extend_from_slice(shape.other(p));
         new_shape.ordered(&q).then_some((new_shape, q))
     };
-    [cut(true), cut(false)].into_iter().flatten().collect()
+    let mut shapes: Vec<_> = [cut(true, 0.0), cut(false, 0.0)]
+        .into_iter()
+        .flatten()
+        .collect();
+    if entry_switch || exit_switch {
+        shapes.extend(cut(true, 0.5));
+    }
+    shapes
 }
 
 /// The singular extremal `s` of a neighbouring target, continued to `e` by Newton from its
