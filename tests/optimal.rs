@@ -382,6 +382,29 @@ fn a_cut_entry_whose_switch_would_sit_at_a_double_zero_of_sigma_starts_off_it() 
 }
 
 #[test]
+fn a_bunch_with_a_lone_switching_at_its_start_is_solved_without_it() {
+    // l = 0.5, (π/5, −2π), a point of the 61×61 lattice: the best relay's M1 switchings
+    // run 1.654, then 1.813, 1.818, 1.819, 1.830 (gaps below 0.1·T: one bunch); an arc in
+    // place of all five gives no extremal (the order-1 torque is −4.3 between the first
+    // two). Without the lone first switching the arc certifies.
+    let o = checked_singular_optimum([0.6283185307179586, -std::f64::consts::TAU]);
+    let s = o.singular.as_ref().unwrap();
+    let arc = &s.control.arc;
+    // The lone switching stays a bang switching before the entry.
+    assert!(
+        s.control.switches[0]
+            .iter()
+            .any(|&t| (t - 1.654).abs() < 1e-3)
+    );
+    assert!(arc.t_entry > 1.8 && arc.t_exit < 1.84, "{arc:?}");
+    // Direct transcription (scripts/compare, CasADi + IPOPT, N = 200, the same T from all
+    // six starts): T = 1.961057, sign changes [5, 1] (the arc, 0.016 long, spans less
+    // than two mesh intervals).
+    assert!(o.t_final <= 1.961057 + 1e-4 && (o.t_final - 1.961057).abs() < 1e-4);
+    assert_eq!(o.switch_counts(), [5, 1]);
+}
+
+#[test]
 fn the_costate_sign_is_fixed_by_h_nonnegative() {
     // At l = 0.5, target (π, −4π/3), sign agreement alone would pick the costate with
     // H < 0 (σ1 "wrong" only near t = 0); the maximum principle requires H ≥ 0, and with

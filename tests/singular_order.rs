@@ -13,12 +13,14 @@
 //!   with finitely many switchings, and not the order-1 arc regionmap computes.
 //!   regionmap's own reading of the bunch (`optimal::bunch`, exact derivatives) must name
 //!   it so (`order2_singular_arc`), with the same torques.
-//! - l = 0.5, (0.628319, −2π): M1's switchings bunch up to T, of order 1 by the independent
-//!   derivatives; regionmap must not call it order 2, and its order-1 torques must agree.
+//! - l = 0.5, (0.628319, −2π): the best relay's M1 switchings bunch up to T, of order 1 by
+//!   the independent derivatives; regionmap must not call it order 2, and its order-1
+//!   torques must agree.
 
 use regionmap::control::Relay;
 use regionmap::model::dynamics::switching_function;
 use regionmap::model::{Arm, Endpoints};
+use regionmap::optimal;
 use regionmap::status::ShortReason;
 
 mod common;
@@ -191,15 +193,15 @@ fn agrees(range: [f64; 2], values: impl Iterator<Item = f64>) {
 
 #[test]
 fn an_m1_bunch_of_order_1_is_not_called_order_2_and_mirrors() {
-    // l = 0.5, (0.628319, −2π): M1's switchings bunch up to T (order 1), where the
-    // order-1 torque leaves the bound ±2: no singular extremal of one arc, and the needles
-    // gain next to nothing: the search ends short there.
+    // l = 0.5, (π/5, −2π): the best relay control's M1 switchings bunch up to T (order 1);
+    // the optimum there has a short singular arc of M1, which the relays approach. The
+    // relay's bunch, as regionmap reads it from the relay's own certificate:
     let target = [0.6283185307179586, -std::f64::consts::TAU];
     let (arm, e, o) = optimum(target);
-    assert_eq!(o.short, Some(ShortReason::NegligibleGain), "{:?}", o.note);
-    let b = o.bunch.clone().expect("the bunch");
+    assert!(o.singular.is_some(), "{:?}", o.note);
+    let (b, lambda0) = relay_bunch(&arm, &e, &o.control);
     assert_eq!((b.drive, b.order), (1, 1));
-    let rows = probe(&arm, &e, &o.control, o.certificate.lambda0, 0, b.from, b.to);
+    let rows = probe(&arm, &e, &o.control, lambda0, 0, b.from, b.to);
     // Every arc of the bunch is sampled but the last where the bunch runs up to T.
     let inner = &rows[..rows.len() - usize::from(b.up_to_t)];
     assert_eq!(inner.len(), b.samples);
@@ -209,8 +211,8 @@ fn an_m1_bunch_of_order_1_is_not_called_order_2_and_mirrors() {
     }
     agrees(b.order_one_torque_range, inner.iter().map(|r| r[2]));
     // The central symmetry: the mirrored target, the mirrored bunch.
-    let (_, _, m) = optimum([-target[0], -target[1]]);
-    let mb = m.bunch.expect("the mirrored bunch");
+    let (_, me, m) = optimum([-target[0], -target[1]]);
+    let (mb, _) = relay_bunch(&arm, &me, &m.control);
     assert_eq!((mb.drive, mb.order, mb.samples), (1, 1, b.samples));
     let [lo, hi] = b.order_one_torque_range;
     let [mlo, mhi] = mb.order_one_torque_range;
@@ -218,4 +220,15 @@ fn an_m1_bunch_of_order_1_is_not_called_order_2_and_mirrors() {
         (mlo + hi).abs() <= 1e-6 && (mhi + lo).abs() <= 1e-6,
         "{mb:?} vs {b:?}"
     );
+}
+
+/// The bunch of relay `u` as regionmap reads it ([`optimal::bunch`]) from `u`'s own
+/// certificate, and that certificate's `λ(0)`.
+fn relay_bunch(arm: &Arm, e: &Endpoints, u: &Relay) -> (optimal::Bunch, [f64; 4]) {
+    let opts = optimal::OptimumOptions::default();
+    let c = optimal::certify(arm, e, u, &opts.certify).unwrap();
+    let b = optimal::bunch(arm, e, u, &c, opts.tol)
+        .unwrap()
+        .expect("a bunch");
+    (b, c.lambda0)
 }

@@ -244,6 +244,35 @@ def counts_like_dt(opt):
     return out
 
 
+def shortest_pulse(opt):
+    """The shortest run of one sign of a drive's torque by DT's rule ([`sign_changes`]: +
+    above half the bound, − below minus half, in between skipped), read off our control
+    (JSON `control`): a bang arc, or the part of a singular arc beyond ± half the bound.
+    Without a control table, the shortest bang arc ([`shortest_arc`])."""
+    if not opt.get("control"):
+        return shortest_arc(opt)
+    best = math.inf
+    for d, lim in zip((1, 2), LIMS):
+        sign = lambda v: 1 if v > 0.5 * lim else -1 if v < -0.5 * lim else 0
+        pieces = []
+        for a in sorted((a for a in opt["control"] if a["drive"] == d), key=lambda a: a["from"]):
+            if a["kind"] == "bang":
+                pieces.append((a["from"], a["to"], sign(a["torque"])))
+            else:
+                s = a["samples"]
+                pieces += [(t0, t1, sign(v0)) for (t0, v0), (t1, _) in zip(s, s[1:])]
+        runs = []
+        for t0, t1, sg in pieces:
+            if sg == 0:
+                continue
+            if runs and runs[-1][2] == sg:
+                runs[-1][1] = t1
+            else:
+                runs.append([t0, t1, sg])
+        best = min([best] + [b - a for a, b, _ in runs])
+    return best
+
+
 def shortest_arc(opt):
     """The shortest bang arc of regionmap's optimum (between switchings, or at 0 or T)."""
     best = math.inf
@@ -292,9 +321,9 @@ def report(rows, tol):
         mesh = dt["T"] / row["n"]
         verdict = "agree"
         if dt["switches"] != sw:
-            if shortest_arc(opt) < mesh:
-                verdict = f"pulse {shortest_arc(opt):.1e} < mesh {mesh:.1e}"
-                short.append((row["l"], row["target"], sw, dt["switches"], shortest_arc(opt), mesh))
+            if shortest_pulse(opt) < mesh:
+                verdict = f"pulse {shortest_pulse(opt):.1e} < mesh {mesh:.1e}"
+                short.append((row["l"], row["target"], sw, dt["switches"], shortest_pulse(opt), mesh))
             elif (opt["pmp_status"] == "extremal" and (opt.get("bunch") or {}).get("order") == 2):
                 # A certified relay approximating a singular arc of order 2: its pulses stand
                 # for the arc's torque, which DT takes off the bounds; compare where.
@@ -323,7 +352,7 @@ def report(rows, tol):
     print(f"switching counts agree at {agree}; "
           f"differ where a pulse is shorter than the DT mesh at {len(short)}:")
     for x in short:
-        print(f"  l = {x[0]}, target {x[1]}: regionmap {x[2]}, DT {x[3]}, shortest arc {x[4]:.2e} < mesh {x[5]:.2e}")
+        print(f"  l = {x[0]}, target {x[1]}: regionmap {x[2]}, DT {x[3]}, shortest pulse {x[4]:.2e} < mesh {x[5]:.2e}")
     print(f"differ where regionmap's search ended short of an extremal at {len(uncertified)}:")
     for x in uncertified:
         print(f"  l = {x[0]}, target {x[1]}: regionmap {x[2]} ({x[4]}), DT {x[3]}, DT's arcs off the bounds "

@@ -636,6 +636,39 @@ pub(super) fn cluster(u: &Relay, drive: usize, t: f64) -> Option<(usize, usize)>
     (hi > lo).then_some((lo, hi))
 }
 
+/// How much longer than the median gap of the rest a gap at an end of a [`cluster`] must
+/// be for [`tight_cluster`] to cut it off.
+const LONE_GAP: f64 = 4.0;
+
+/// The [`cluster`] `(lo, hi)` of `drive`'s switchings around `t`, without switchings at
+/// its ends that lie apart from the rest (a gap more than [`LONE_GAP`] times the median
+/// of the others: a bang arc between them, not part of the bunch); `t`'s nearest
+/// switching stays in. At least three switchings remain.
+fn tight_cluster(
+    u: &Relay,
+    drive: usize,
+    t: f64,
+    (mut lo, mut hi): (usize, usize),
+) -> (usize, usize) {
+    let sw = u.switches(drive);
+    let near = |k: usize| (sw[k] - t).abs();
+    let median = |a: usize, b: usize| {
+        let mut g: Vec<f64> = (a..b).map(|k| sw[k + 1] - sw[k]).collect();
+        g.sort_by(f64::total_cmp);
+        g[g.len() / 2]
+    };
+    while hi - lo >= 3 {
+        if sw[lo + 1] - sw[lo] > LONE_GAP * median(lo + 1, hi) && near(lo) > near(lo + 1) {
+            lo += 1;
+        } else if sw[hi] - sw[hi - 1] > LONE_GAP * median(lo, hi - 1) && near(hi) > near(hi - 1) {
+            hi -= 1;
+        } else {
+            break;
+        }
+    }
+    (lo, hi)
+}
+
 /// Tries to replace the chattering part of the relay control `u` (switchings bunching
 /// up where its certificate `c` finds the largest violation) by a singular arc, and
 /// solves for the singular extremal, starting from the certificate's costate. `None`
@@ -666,11 +699,35 @@ pub fn singular_extremal(
 ) -> Option<SingularSolution> {
     let (drive, at) = c.violation_at?;
     let drive = drive - 1;
-    let (lambda0, h0) = (c.lambda0, c.hamiltonian);
-    let (lo, hi) = cluster(u, drive, at)?;
-    if h0.is_nan() || h0 <= 0.0 {
+    let wide = cluster(u, drive, at)?;
+    if c.hamiltonian.is_nan() || c.hamiltonian <= 0.0 {
         return None;
     }
+    let first = extremal_on(arm, e, u, c, drive, wide, opts);
+    let tight = tight_cluster(u, drive, at, wide);
+    let certified = |s: &Option<SingularSolution>| {
+        s.as_ref()
+            .is_some_and(|s| s.certificate.status == PmpStatus::Extremal)
+    };
+    if tight == wide || certified(&first) {
+        return first;
+    }
+    // The bunch without its lone end switchings, where the whole run gave no extremal.
+    let second = extremal_on(arm, e, u, c, drive, tight, opts);
+    if certified(&second) { second } else { first }
+}
+
+/// [`singular_extremal`] with the arc in place of `drive`'s switchings `lo..=hi` of `u`.
+fn extremal_on(
+    arm: &Arm,
+    e: &Endpoints,
+    u: &Relay,
+    c: &Certificate,
+    drive: usize,
+    (lo, hi): (usize, usize),
+    opts: &OptimumOptions,
+) -> Option<SingularSolution> {
+    let (lambda0, h0) = (c.lambda0, c.hamiltonian);
     let sw = u.switches(drive);
     let spacing = (sw[hi] - sw[lo]) / (hi - lo) as f64;
     let te = (sw[lo] - 0.5 * spacing).max(0.5 * sw[lo]);
