@@ -203,6 +203,60 @@ named_enum! {
     }
 }
 
+/// The name of a bunch of switchings (the grid CSV's `T_opt_bunch`): the drive and the
+/// order of the singular arc it approaches, `_to_T` where it runs up to T
+/// (`M2_order2`, `M2_order2_to_T`, `M1_order1`, …).
+///
+/// ```
+/// use regionmap::status::BunchKey;
+/// let k: BunchKey = "M2_order2_to_T".parse().unwrap();
+/// assert_eq!(k, BunchKey { drive: 2, order: 2, up_to_t: true });
+/// assert_eq!(k.to_string(), "M2_order2_to_T");
+/// assert!("M3_order1".parse::<BunchKey>().is_err());
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct BunchKey {
+    /// The drive, 1 or 2.
+    pub drive: usize,
+    /// The order of the singular arc, 1 or 2.
+    pub order: u8,
+    /// Whether the bunch runs up to T.
+    pub up_to_t: bool,
+}
+
+impl std::fmt::Display for BunchKey {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let end = if self.up_to_t { "_to_T" } else { "" };
+        write!(f, "M{}_order{}{end}", self.drive, self.order)
+    }
+}
+
+impl std::str::FromStr for BunchKey {
+    type Err = UnknownName;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let unknown = || UnknownName {
+            kind: "BunchKey",
+            name: s.to_owned(),
+        };
+        let (body, up_to_t) = match s.strip_suffix("_to_T") {
+            Some(b) => (b, true),
+            None => (s, false),
+        };
+        let (drive, order) = body
+            .strip_prefix('M')
+            .and_then(|r| r.split_once("_order"))
+            .ok_or_else(unknown)?;
+        match (drive, order) {
+            ("1" | "2", "1" | "2") => Ok(Self {
+                drive: if drive == "1" { 1 } else { 2 },
+                order: if order == "1" { 1 } else { 2 },
+                up_to_t,
+            }),
+            _ => Err(unknown()),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -224,5 +278,27 @@ mod tests {
             assert_eq!(serde_json::from_value::<ShortReason>(json).unwrap(), s);
         }
         assert!("okay".parse::<PmpStatus>().is_err());
+        for drive in [1, 2] {
+            for order in [1, 2] {
+                for up_to_t in [false, true] {
+                    let k = BunchKey {
+                        drive,
+                        order,
+                        up_to_t,
+                    };
+                    assert_eq!(k.to_string().parse::<BunchKey>().unwrap(), k);
+                }
+            }
+        }
+        for bad in [
+            "",
+            "M1",
+            "M1_order3",
+            "M0_order1",
+            "M1_order1_to_t",
+            "m1_order1",
+        ] {
+            assert!(bad.parse::<BunchKey>().is_err(), "{bad}");
+        }
     }
 }

@@ -183,7 +183,7 @@ pub fn write_grid_csv<W: Write>(
             );
             row.push(
                 o.and_then(|o| o.bunch.as_ref())
-                    .map(|b| b.key())
+                    .map(|b| b.key().to_string())
                     .unwrap_or_default(),
             );
         }

@@ -18,6 +18,7 @@ use crate::integrate::dop853::{self, Flow};
 use crate::integrate::{IntegrationError, Tolerance};
 use crate::model::dynamics::Scalar;
 use crate::model::{Arm, Endpoints};
+use crate::status::BunchKey;
 
 /// `|B|` at most this share of the smallest `|B₄|` counts as a vanishing order-1
 /// coefficient. On an arc of order 2, `B` vanishes with σ_d, and on the bunch it is of the
@@ -78,12 +79,15 @@ impl Bunch {
     /// # let b = |drive, order, up_to_t| Bunch { drive, from: 1.0, to: 2.0, up_to_t, samples: 3,
     /// #     order_one_max: 0.0, order_one_torque_range: [0.0; 2], order_two_range: [-1.0; 2],
     /// #     torque_range: [0.0; 2], limit: 1.0, order };
-    /// assert_eq!(b(2, 2, true).key(), "M2_order2_to_T");
-    /// assert_eq!(b(1, 1, false).key(), "M1_order1");
+    /// assert_eq!(b(2, 2, true).key().to_string(), "M2_order2_to_T");
+    /// assert_eq!(b(1, 1, false).key().to_string(), "M1_order1");
     /// ```
-    pub fn key(&self) -> String {
-        let end = if self.up_to_t { "_to_T" } else { "" };
-        format!("M{}_order{}{end}", self.drive, self.order)
+    pub fn key(&self) -> BunchKey {
+        BunchKey {
+            drive: self.drive,
+            order: self.order,
+            up_to_t: self.up_to_t,
+        }
     }
 
     /// One clause for a note: where the bunch lies and what its coefficients say.

@@ -671,10 +671,12 @@ fn tight_cluster(
 
 /// Tries to replace the chattering part of the relay control `u` (switchings bunching
 /// up where its certificate `c` finds the largest violation) by a singular arc, and
-/// solves for the singular extremal, starting from the certificate's costate. `None`
-/// when there is no such cluster, Newton fails, or the ordering of the times breaks.
-/// The result carries its own certificate; check its status. [`super::optimize`] calls
-/// this where its relay search ends in chattering.
+/// solves for the singular extremal, starting from the certificate's costate; where
+/// that gives no extremal, again with the run's lone end switchings left out of the arc
+/// (a gap more than 4 times the median of the rest). `None` when there is no such
+/// cluster, Newton fails, or the ordering of the times breaks. The result carries its
+/// own certificate; check its status. [`super::optimize`] calls this where its relay
+/// search ends in chattering.
 ///
 /// ```
 /// use regionmap::{model::{Arm, Endpoints}, optimal, pipeline::Problem};

@@ -14,7 +14,7 @@ pub mod svg;
 mod trajectory;
 
 use std::path::Path;
-use std::sync::{Arc, Once, OnceLock};
+use std::sync::{Arc, OnceLock};
 
 use plotters::prelude::*;
 use thiserror::Error;
@@ -32,22 +32,27 @@ pub const FONT: &[u8] = include_bytes!("DejaVuSans.ttf");
 /// The font family name figures use.
 pub const FAMILY: &str = "sans-serif";
 
-static FONT_ONCE: Once = Once::new();
+/// The outcome of registering the embedded font (once per process).
+static FONT_REGISTERED: OnceLock<Result<(), String>> = OnceLock::new();
 
-/// Registers the embedded font with plotters (once per process).
-pub fn register_font() {
-    FONT_ONCE.call_once(|| {
-        for style in [
-            FontStyle::Normal,
-            FontStyle::Bold,
-            FontStyle::Italic,
-            FontStyle::Oblique,
-        ] {
-            if plotters::style::register_font(FAMILY, style, FONT).is_err() {
-                unreachable!("the embedded font parses");
+/// Registers the embedded font with plotters (once per process); an error where it does
+/// not parse (never, for the font built in: `tests/cli_figures.rs` draws with it).
+pub fn register_font() -> Result<(), PlotError> {
+    FONT_REGISTERED
+        .get_or_init(|| {
+            for (style, name) in [
+                (FontStyle::Normal, "normal"),
+                (FontStyle::Bold, "bold"),
+                (FontStyle::Italic, "italic"),
+                (FontStyle::Oblique, "oblique"),
+            ] {
+                plotters::style::register_font(FAMILY, style, FONT)
+                    .map_err(|_| format!("the embedded font does not parse ({name})"))?;
             }
-        }
-    });
+            Ok(())
+        })
+        .clone()
+        .map_err(PlotError::Draw)
 }
 
 /// A figure file format.
@@ -187,7 +192,7 @@ pub fn svg_of<F: Figure>(
     layout: (u32, u32),
     output: (u32, u32),
 ) -> Result<String, PlotError> {
-    register_font();
+    register_font()?;
     let mut s = String::new();
     {
         let root = Svg::sized(&mut s, layout, output).into_drawing_area();

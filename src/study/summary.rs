@@ -5,7 +5,7 @@ use std::str::FromStr;
 use super::manifest::{Entry, JobStatus};
 use super::spec::Study;
 use crate::io::num;
-use crate::status::{PmpStatus, PointStatus};
+use crate::status::{BunchKey, PmpStatus, PointStatus};
 
 /// A gap at or below this counts as "the three-switch control is optimal".
 pub const SUMMARY_THREE_SWITCH_GAP: f64 = 1e-9;
@@ -49,14 +49,14 @@ impl Grid {
         for (k, rec) in r.records().enumerate() {
             let rec = rec.map_err(|e| e.to_string())?;
             let field = |c: usize| rec.get(c).unwrap_or("");
-            let value = |c: Option<usize>| -> Result<Option<f64>, String> {
-                match c.map(field) {
-                    None | Some("") => Ok(None),
-                    Some(v) => v
-                        .parse()
-                        .map(Some)
-                        .map_err(|_| format!("row {}: `{v}` is not a number", k + 2)),
-                }
+            let row = k + 2;
+            let value = |c: Option<usize>| parsed::<f64>(c.map(field), row, "a number");
+            let bunch = |c: Option<usize>| {
+                parsed::<BunchKey>(
+                    c.map(field),
+                    row,
+                    "a bunch (`M1_order1`, `M2_order2_to_T`, …)",
+                )
             };
             let status = PointStatus::from_str(field(cs)).map_err(|e| e.to_string())?;
             let certified = cp
@@ -74,7 +74,7 @@ impl Grid {
                 t_s: value(cts)?,
                 gap: value(cg)?,
                 certified,
-                order2_relay: certified && cb.map(field).is_some_and(|v| v.contains("_order2")),
+                order2_relay: certified && bunch(cb)?.is_some_and(|b| b.order == 2),
             });
         }
         Ok(Grid { rows })
@@ -87,6 +87,18 @@ impl Grid {
             .filter(|r| r.status != PointStatus::Ok)
             .map(|r| r.phi)
             .collect()
+    }
+}
+
+/// A CSV field parsed, `None` where the column (`None`) or the field is empty; an error
+/// naming the row and what the field should be where it does not parse.
+fn parsed<T: FromStr>(field: Option<&str>, row: usize, what: &str) -> Result<Option<T>, String> {
+    match field {
+        None | Some("") => Ok(None),
+        Some(v) => v
+            .parse()
+            .map(Some)
+            .map_err(|_| format!("row {row}: `{v}` is not {what}")),
     }
 }
 
@@ -228,5 +240,26 @@ mod tests {
             [Some(1.0), Some(2.5), Some(4.0)]
         );
         assert_eq!(stats(vec![]), [None; 3]);
+    }
+
+    #[test]
+    fn a_grid_reads_its_bunches_by_their_names_and_rejects_others() {
+        let head = "phi1_T,phi2_T,region,status,T,T_opt_pmp_status,T_opt_bunch\n";
+        let csv = format!(
+            "{head}1,2,Phi1^(1),ok,2.0,extremal,M2_order2_to_T\n\
+             1,3,Phi1^(1),ok,2.1,extremal,M1_order1\n\
+             1,4,Phi1^(1),ok,2.2,not_extremal,M2_order2\n\
+             1,5,Phi1^(1),ok,2.3,extremal,\n"
+        );
+        let g = Grid::parse(csv.as_bytes()).unwrap();
+        let relays: Vec<bool> = g.rows.iter().map(|r| r.order2_relay).collect();
+        // Certified and of order 2 only.
+        assert_eq!(relays, [true, false, false, false]);
+        let bad = format!("{head}1,2,Phi1^(1),ok,2.0,extremal,M2_order3\n");
+        let err = Grid::parse(bad.as_bytes()).unwrap_err();
+        assert!(
+            err.contains("row 2") && err.contains("`M2_order3` is not a bunch"),
+            "{err}"
+        );
     }
 }
