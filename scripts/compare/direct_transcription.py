@@ -42,10 +42,21 @@ I1, I2, M1MAX = 1.0 / 3.0, 1.0 / 3.0, 2.0
 LIMS = (M1MAX, 1.0)  # torque bounds of M1, M2
 
 
+def dt_sign(v, lim):
+    """The sign of a torque by the one rule for DT's torques and ours: + above half the
+    bound `lim`, − below minus half, 0 (skipped) in between."""
+    return 1 if v > 0.5 * lim else -1 if v < -0.5 * lim else 0
+
+
+def drive_arcs(opt, d):
+    """Drive `d`'s arcs of our control (JSON `control`: bang arcs and singular samples), in
+    time order."""
+    return sorted((a for a in opt["control"] if a["drive"] == d), key=lambda a: a["from"])
+
+
 def sign_changes(torques, lim):
-    """Switchings of one drive, the one rule for DT's torques and ours: + above half the
-    bound, − below minus half, in between skipped; the count of sign changes."""
-    signs = [1 if v > 0.5 * lim else -1 if v < -0.5 * lim else 0 for v in torques]
+    """Switchings of one drive, by [`dt_sign`]: the count of sign changes."""
+    signs = [dt_sign(v, lim) for v in torques]
     signs = [x for x in signs if x != 0]
     return sum(1 for a, b in zip(signs, signs[1:]) if a != b)
 
@@ -236,31 +247,28 @@ def counts_like_dt(opt):
     whose torque swings past ±half the bound counts its swings)."""
     out = []
     for d, lim in zip((1, 2), LIMS):
-        arcs = sorted((a for a in opt["control"] if a["drive"] == d), key=lambda a: a["from"])
         vals = []
-        for a in arcs:
+        for a in drive_arcs(opt, d):
             vals += [a["torque"]] if a["kind"] == "bang" else [v for _, v in a["samples"]]
         out.append(sign_changes(vals, lim))
     return out
 
 
 def shortest_pulse(opt):
-    """The shortest run of one sign of a drive's torque by DT's rule ([`sign_changes`]: +
-    above half the bound, − below minus half, in between skipped), read off our control
-    (JSON `control`): a bang arc, or the part of a singular arc beyond ± half the bound.
-    Without a control table, the shortest bang arc ([`shortest_arc`])."""
+    """The shortest run of one sign of a drive's torque by DT's rule ([`dt_sign`]), read off
+    our control (JSON `control`): a bang arc, or the part of a singular arc beyond ± half
+    the bound. Without a control table, the shortest bang arc ([`shortest_arc`])."""
     if not opt.get("control"):
         return shortest_arc(opt)
     best = math.inf
     for d, lim in zip((1, 2), LIMS):
-        sign = lambda v: 1 if v > 0.5 * lim else -1 if v < -0.5 * lim else 0
         pieces = []
-        for a in sorted((a for a in opt["control"] if a["drive"] == d), key=lambda a: a["from"]):
+        for a in drive_arcs(opt, d):
             if a["kind"] == "bang":
-                pieces.append((a["from"], a["to"], sign(a["torque"])))
+                pieces.append((a["from"], a["to"], dt_sign(a["torque"], lim)))
             else:
                 s = a["samples"]
-                pieces += [(t0, t1, sign(v0)) for (t0, v0), (t1, _) in zip(s, s[1:])]
+                pieces += [(t0, t1, dt_sign(v0, lim)) for (t0, v0), (t1, _) in zip(s, s[1:])]
         runs = []
         for t0, t1, sg in pieces:
             if sg == 0:
@@ -321,9 +329,10 @@ def report(rows, tol):
         mesh = dt["T"] / row["n"]
         verdict = "agree"
         if dt["switches"] != sw:
-            if shortest_pulse(opt) < mesh:
-                verdict = f"pulse {shortest_pulse(opt):.1e} < mesh {mesh:.1e}"
-                short.append((row["l"], row["target"], sw, dt["switches"], shortest_pulse(opt), mesh))
+            pulse = shortest_pulse(opt)
+            if pulse < mesh:
+                verdict = f"pulse {pulse:.1e} < mesh {mesh:.1e}"
+                short.append((row["l"], row["target"], sw, dt["switches"], pulse, mesh))
             elif (opt["pmp_status"] == "extremal" and (opt.get("bunch") or {}).get("order") == 2):
                 # A certified relay approximating a singular arc of order 2: its pulses stand
                 # for the arc's torque, which DT takes off the bounds; compare where.

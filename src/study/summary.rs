@@ -51,13 +51,11 @@ impl Grid {
             let field = |c: usize| rec.get(c).unwrap_or("");
             let row = k + 2;
             let value = |c: Option<usize>| parsed::<f64>(c.map(field), row, "a number");
-            let bunch = |c: Option<usize>| {
-                parsed::<BunchKey>(
-                    c.map(field),
-                    row,
-                    "a bunch (`M1_order1`, `M2_order2_to_T`, …)",
-                )
-            };
+            let bunch = parsed::<BunchKey>(
+                cb.map(field),
+                row,
+                "a bunch (`M1_order1`, `M2_order2_to_T`, …)",
+            )?;
             let status = PointStatus::from_str(field(cs)).map_err(|e| e.to_string())?;
             let certified = cp
                 .map(field)
@@ -74,7 +72,7 @@ impl Grid {
                 t_s: value(cts)?,
                 gap: value(cg)?,
                 certified,
-                order2_relay: certified && bunch(cb)?.is_some_and(|b| b.order == 2),
+                order2_relay: certified && bunch.is_some_and(|b| b.order == 2),
             });
         }
         Ok(Grid { rows })
@@ -255,11 +253,13 @@ mod tests {
         let relays: Vec<bool> = g.rows.iter().map(|r| r.order2_relay).collect();
         // Certified and of order 2 only.
         assert_eq!(relays, [true, false, false, false]);
-        let bad = format!("{head}1,2,Phi1^(1),ok,2.0,extremal,M2_order3\n");
-        let err = Grid::parse(bad.as_bytes()).unwrap_err();
-        assert!(
-            err.contains("row 2") && err.contains("`M2_order3` is not a bunch"),
-            "{err}"
-        );
+        for status in ["extremal", "not_extremal"] {
+            let bad = format!("{head}1,2,Phi1^(1),ok,2.0,{status},M2_order3\n");
+            let err = Grid::parse(bad.as_bytes()).unwrap_err();
+            assert!(
+                err.contains("row 2") && err.contains("`M2_order3` is not a bunch"),
+                "{err}"
+            );
+        }
     }
 }
