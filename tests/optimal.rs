@@ -404,6 +404,109 @@ fn a_bunch_with_a_lone_switching_at_its_start_is_solved_without_it() {
     assert_eq!(o.switch_counts(), [5, 1]);
 }
 
+/// The optimum at `target` (l = 0.2) on the 61×61 lattice's chain, and what a certified
+/// singular optimum of M1 found from the chain's chattering relay must satisfy:
+/// extremal, Kelley condition, torque inside ±2, below the relay (which approaches it from
+/// above); the same arc from the relay's own certificate with dense samples, its torque
+/// history re-simulated by another integrator, meets the target; a tighter tolerance
+/// changes T by less than 1e-9; the mirrored target, on its own chain, has the same T.
+fn checked_lattice_singular(target: [f64; 2]) -> optimal::Optimum {
+    let arm = Arm::paper().with_l(0.2).unwrap();
+    let problem = regionmap::pipeline::Problem::builder()
+        .arm(arm)
+        .grid(61)
+        .build()
+        .unwrap();
+    let e = Endpoints::from_origin(target);
+    let optimum = |target: [f64; 2]| {
+        let t = problem.solve_optimal(target).unwrap();
+        t.analysis.unwrap().optimum.unwrap()
+    };
+    let o = optimum(target);
+    assert_eq!(o.certificate.status, PmpStatus::Extremal, "{:?}", o.note);
+    let arc = &o.singular.as_ref().expect("a singular arc").control.arc;
+    assert_eq!(arc.drive, 1);
+    assert!(arc.kelley_min > 0.0 && arc.torque_range[0] > -2.0 && arc.torque_range[1] < 2.0);
+    assert!(o.t_final < o.control.t_final() && o.control.t_final() - o.t_final < 1e-4);
+    let at = |opts: &optimal::OptimumOptions| {
+        let c = optimal::certify(&arm, &e, &o.control, &opts.certify).unwrap();
+        optimal::singular_extremal(&arm, &e, &o.control, &c, opts).expect("a singular extremal")
+    };
+    let mut dense = optimal::OptimumOptions::default();
+    dense.certify.samples_per_unit = 4000.0;
+    let d = at(&dense);
+    assert_eq!(d.certificate.status, PmpStatus::Extremal);
+    assert!((d.control.t_final - o.t_final).abs() < 1e-9);
+    let resim = optimal::Optimum {
+        t_final: d.control.t_final,
+        certificate: d.certificate.clone(),
+        singular: Some(d),
+        ..o.clone()
+    };
+    let x = resimulate_singular(&arm, &resim);
+    let r = [x[0] - target[0], x[1], x[2] - target[1], x[3]];
+    assert!(r.iter().all(|v| v.abs() < 1e-9), "{r:?}");
+    let tight = optimal::OptimumOptions {
+        tol: Tolerance::uniform(1e-13),
+        ..Default::default()
+    };
+    assert!((at(&tight).control.t_final - o.t_final).abs() < 1e-9);
+    let m = optimum([-target[0], -target[1]]);
+    assert!(m.singular.is_some() && (m.t_final - o.t_final).abs() < 1e-9);
+    o
+}
+
+#[test]
+fn a_bunch_whose_lone_end_switching_passes_the_gap_rule_is_solved_without_it() {
+    // l = 0.2, (3.560472, −2π), a point of the 61×61 lattice: the sweep's chain ends with
+    // M1 switching 2.4876, then 2.5725 … 2.6624 (five, gaps 0.012–0.036), then 2.7703. The
+    // first switching lies 0.085 before the bunch, just under 4 times the median gap
+    // (0.088): the arc in place of the whole run, and without the last switching only,
+    // gives no extremal (the search ended short there, `max_switchings`); without both
+    // lone switchings, the singular extremal certifies.
+    let o = checked_lattice_singular([3.560471674068432, -std::f64::consts::TAU]);
+    let s = o.singular.as_ref().unwrap();
+    let arc = &s.control.arc;
+    assert_eq!((arc.sign_before, arc.sign_after), (1, -1));
+    // Both lone switchings stay bang switchings, one before the entry, one after the exit.
+    let sw = &s.control.switches[0];
+    assert!(
+        sw.iter().any(|&t| t < arc.t_entry && arc.t_entry - t < 0.1),
+        "{sw:?}"
+    );
+    assert!(
+        sw.iter().any(|&t| t > arc.t_exit && t - arc.t_exit < 0.1),
+        "{sw:?}"
+    );
+    // Direct transcription (scripts/compare, CasADi + IPOPT, N = 200, the same T from all
+    // six starts; docs/compare-dt-lone-switching-cuts.txt): T = 2.846196, sign changes
+    // [6, 1] (the passage through the arc from + to − counting as one).
+    assert!(o.t_final <= 2.846196 + 1e-4 && (o.t_final - 2.846196).abs() < 1e-4);
+    assert_eq!(o.switch_counts(), [6, 1]);
+}
+
+#[test]
+fn a_cut_exit_certifies_once_newton_is_let_through_its_slow_damped_start() {
+    // l = 0.2, (3.770, −6.074), a point of the 61×61 lattice: from the chain's chattering
+    // relay (M1 switching ten times) the arc solved first has its singular torque beyond
+    // −2 before its exit (to +2); with that end cut off as a bang arc at −2, Newton keeps
+    // 0.14 … 0.46 of the residual per step for six steps before converging
+    // quadratically, where it used to give up after three (the search ended short there,
+    // `max_switchings`).
+    let o = checked_lattice_singular([3.7699111843077517, -6.073745796940266]);
+    let s = o.singular.as_ref().unwrap();
+    let arc = &s.control.arc;
+    // Left to −2 (the cut-off end), then M1 switches to +2 up to T.
+    assert_eq!((arc.sign_before, arc.sign_after), (-1, -1));
+    let last = *s.control.switches[0].last().unwrap();
+    assert!(last > arc.t_exit && last < s.control.t_final, "{last}");
+    // Direct transcription (scripts/compare, CasADi + IPOPT, N = 200, the same T from all
+    // six starts; docs/compare-dt-lone-switching-cuts.txt): T = 2.817624, sign changes
+    // [4, 1].
+    assert!(o.t_final <= 2.817624 + 1e-4 && (o.t_final - 2.817624).abs() < 1e-4);
+    assert_eq!(o.switch_counts(), [4, 1]);
+}
+
 #[test]
 fn the_costate_sign_is_fixed_by_h_nonnegative() {
     // At l = 0.5, target (π, −4π/3), sign agreement alone would pick the costate with

@@ -613,6 +613,18 @@ fn control_of(c: &SingularControl, sim: &Simulation) -> Control {
 /// Newton iterations of the shooting.
 const MAX_NEWTON: usize = 15;
 
+/// Consecutive Newton steps that each leave more than a quarter of the residual after
+/// which the shooting gives up, from a bunch of switchings: a slow start there means the
+/// bunch is no singular arc of that structure (or the guess is off).
+const SLOW_STEPS: usize = 3;
+
+/// [`SLOW_STEPS`] for a structure repaired from a solved one ([`with_saturated_ends`]):
+/// its guess is that solution with an end of the arc moved to where the torque crosses
+/// its bound, and Newton may take several damped steps before its quadratic phase
+/// (l = 0.2, (3.770, −6.074) on the 61×61 lattice: six steps that each keep 0.14 … 0.46
+/// of the residual, then four of quadratic convergence).
+const REPAIR_SLOW_STEPS: usize = 8;
+
 /// Step limit of one arc of the shooting (a regular one takes a few hundred).
 const MAX_STEPS: usize = 5000;
 
@@ -673,10 +685,12 @@ fn tight_cluster(
 /// up where its certificate `c` finds the largest violation) by a singular arc, and
 /// solves for the singular extremal, starting from the certificate's costate; where
 /// that gives no extremal, again with the run's lone end switchings left out of the arc
-/// (a gap more than 4 times the median of the rest). `None` when there is no such
-/// cluster, Newton fails, or the ordering of the times breaks. The result carries its
-/// own certificate; check its status. [`super::optimize`] calls this where its relay
-/// search ends in chattering.
+/// (a gap more than 4 times the median of the rest), and where the whole run gives an
+/// arc that is no extremal, with one switching left out at either end or both
+/// ([`cuts`]). `None` when there is no such cluster, Newton fails, or the ordering of
+/// the times breaks. The result carries its own certificate; check its status.
+/// [`super::optimize`] calls this where its relay search ends in chattering (not where
+/// the switchings bunch on an arc of order 2).
 ///
 /// ```
 /// use regionmap::{model::{Arm, Endpoints}, optimal, pipeline::Problem};
@@ -705,18 +719,45 @@ pub fn singular_extremal(
     if c.hamiltonian.is_nan() || c.hamiltonian <= 0.0 {
         return None;
     }
-    let first = extremal_on(arm, e, u, c, drive, wide, opts);
-    let tight = tight_cluster(u, drive, at, wide);
     let certified = |s: &Option<SingularSolution>| {
         s.as_ref()
             .is_some_and(|s| s.certificate.status == PmpStatus::Extremal)
     };
-    if tight == wide || certified(&first) {
+    let first = extremal_on(arm, e, u, c, drive, wide, opts);
+    if certified(&first) {
         return first;
     }
     // The bunch without its lone end switchings, where the whole run gave no extremal.
-    let second = extremal_on(arm, e, u, c, drive, tight, opts);
-    if certified(&second) { second } else { first }
+    let tight = tight_cluster(u, drive, at, wide);
+    if tight != wide {
+        let second = extremal_on(arm, e, u, c, drive, tight, opts);
+        if certified(&second) {
+            return second;
+        }
+    }
+    // Where the whole run does give an arc, only not an extremal: its ends one by one.
+    if first.is_some() {
+        for run in cuts(wide, tight) {
+            let s = extremal_on(arm, e, u, c, drive, run, opts);
+            if certified(&s) {
+                return s;
+            }
+        }
+    }
+    first
+}
+
+/// The runs of switchings `(lo, hi)` a singular arc is tried in place of after the
+/// `wide` run and its `tight` part: `wide` with one switching left out at its start, at
+/// its end, at both (a bang arc next to the singular one whose gap to the bunch is short
+/// of [`LONE_GAP`] times the median), at least three switchings each, none of the two
+/// tried already.
+fn cuts(wide: (usize, usize), tight: (usize, usize)) -> Vec<(usize, usize)> {
+    let (lo, hi) = wide;
+    [(lo + 1, hi), (lo, hi - 1), (lo + 1, hi - 1)]
+        .into_iter()
+        .filter(|&run| run.1 >= run.0 + 2 && run != tight)
+        .collect()
 }
 
 /// [`singular_extremal`] with the arc in place of `drive`'s switchings `lo..=hi` of `u`.
@@ -755,7 +796,7 @@ fn extremal_on(
     if !shape.ordered(&p) {
         return None;
     }
-    let s = solve_shape(arm, e, &shape, p, opts)?;
+    let s = solve_shape(arm, e, &shape, p, opts, SLOW_STEPS)?;
     Some(with_saturated_ends(arm, e, s, opts))
 }
 
@@ -787,7 +828,7 @@ fn with_saturated_ends(
         let (shape, p) = layout(&current.control);
         let mut next = None;
         for (shape, p) in saturated_ends(arm, e, &shape, &p, opts) {
-            let Some(n) = solve_shape(arm, e, &shape, p, opts) else {
+            let Some(n) = solve_shape(arm, e, &shape, p, opts, REPAIR_SLOW_STEPS) else {
                 continue;
             };
             if n.certificate.status == PmpStatus::Extremal {
@@ -901,16 +942,18 @@ pub fn continued_singular(
     if !shape.ordered(&p) {
         return None;
     }
-    solve_shape(arm, e, &shape, p, opts)
+    solve_shape(arm, e, &shape, p, opts, SLOW_STEPS)
 }
 
-/// Newton on the shooting residual of `shape` from the unknowns `p`, then the check.
+/// Newton on the shooting residual of `shape` from the unknowns `p`, then the check;
+/// `None` after `slow_steps` slow steps in a row ([`SLOW_STEPS`]).
 fn solve_shape(
     arm: &Arm,
     e: &Endpoints,
     shape: &Shape,
     mut p: Vec<f64>,
     opts: &OptimumOptions,
+    slow_steps: usize,
 ) -> Option<SingularSolution> {
     let tol = opts.tol;
     let aim = 1e-2 * opts.residual_tol;
@@ -965,7 +1008,7 @@ fn solve_shape(
         p = q;
         r = rq;
         slow = if max_abs(&r) > 0.25 * r0 { slow + 1 } else { 0 };
-        if slow >= 3 {
+        if slow >= slow_steps {
             return None;
         }
     }
@@ -1146,6 +1189,15 @@ fn check(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_cuts_leave_out_one_end_switching_or_both_and_keep_three() {
+        assert_eq!(cuts((3, 9), (3, 8)), vec![(4, 9), (4, 8)]);
+        assert_eq!(cuts((3, 9), (3, 9)), vec![(4, 9), (3, 8), (4, 8)]);
+        // Three switchings at least: from four, only one end goes.
+        assert_eq!(cuts((0, 3), (0, 3)), vec![(1, 3), (0, 2)]);
+        assert!(cuts((0, 2), (0, 2)).is_empty());
+    }
 
     #[test]
     fn sigma_derivatives_match_finite_differences_along_the_flow() {
