@@ -271,22 +271,11 @@ fn resimulate_singular(arm: &Arm, o: &optimal::Optimum) -> [f64; 4] {
     x
 }
 
-/// The optimum at `target` (l = 0.5) from the best three-switch relay, with dense samples of
-/// the singular torque, and what every certified singular optimum of M1 must satisfy:
-/// extremal, end conditions, constant H, Kelley condition, torque inside ±2, below every
-/// relay control (which approach it from above) and the three-switch T; its torque history
-/// re-simulated by another integrator (to the interpolation error of the samples, O(h³) =
-/// 1e-10 at h = 2.5e-4) meets the target; the mirrored target has the same optimum; a
-/// tighter tolerance changes T by less than 1e-9.
-fn checked_singular_optimum(target: [f64; 2]) -> optimal::Optimum {
-    let arm = Arm::paper().with_l(0.5).unwrap();
-    let e = Endpoints::from_origin(target);
-    let (u, t3) = best_relay(&arm, &e);
-    let mut dense = optimal::OptimumOptions::default();
-    dense.certify.samples_per_unit = 4000.0;
-    let o = optimal::optimize(&arm, &e, &u, &dense).unwrap();
-    let s = o.singular.as_ref().expect("a singular arc");
-    let arc = &s.control.arc;
+/// What every certified singular optimum of M1 must satisfy: extremal, end conditions,
+/// constant H, Kelley condition, torque inside ±2, below every relay control (which
+/// approach it from above).
+fn assert_singular_m1_optimum(o: &optimal::Optimum) {
+    let arc = &o.singular.as_ref().expect("a singular arc").control.arc;
     assert_eq!(arc.drive, 1);
     assert_eq!(
         o.certificate.status,
@@ -298,11 +287,33 @@ fn checked_singular_optimum(target: [f64; 2]) -> optimal::Optimum {
     assert!(arc.kelley_min > 0.0);
     assert!(arc.torque_range[0] > -2.0 && arc.torque_range[1] < 2.0);
     assert!(o.t_final < o.control.t_final() && o.control.t_final() - o.t_final < 1e-4);
-    assert!(o.t_final < t3);
-    let x = resimulate_singular(&arm, &o);
+}
+
+/// [`resimulate_singular`] of `o` (with dense samples) meets `target` within 1e-9.
+fn assert_resimulated_meets(arm: &Arm, o: &optimal::Optimum, target: [f64; 2]) {
+    let x = resimulate_singular(arm, o);
     let r = [x[0] - target[0], x[1], x[2] - target[1], x[3]];
     eprintln!("re-simulated end-state error {r:?}");
     assert!(r.iter().all(|v| v.abs() < 1e-9), "{r:?}");
+}
+
+/// The optimum at `target` (l = 0.5) from the best three-switch relay, with dense samples of
+/// the singular torque, a certified singular optimum of M1 ([`assert_singular_m1_optimum`])
+/// below the three-switch T; its torque history
+/// re-simulated by another integrator (to the interpolation error of the samples, O(h³) =
+/// 1e-10 at h = 2.5e-4) meets the target; the mirrored target has the same optimum; a
+/// tighter tolerance changes T by less than 1e-9.
+fn checked_singular_optimum(target: [f64; 2]) -> optimal::Optimum {
+    let arm = Arm::paper().with_l(0.5).unwrap();
+    let e = Endpoints::from_origin(target);
+    let (u, t3) = best_relay(&arm, &e);
+    let mut dense = optimal::OptimumOptions::default();
+    dense.certify.samples_per_unit = 4000.0;
+    let o = optimal::optimize(&arm, &e, &u, &dense).unwrap();
+    assert_singular_m1_optimum(&o);
+    let arc = &o.singular.as_ref().unwrap().control.arc;
+    assert!(o.t_final < t3);
+    assert_resimulated_meets(&arm, &o, target);
     let (v, _) = best_relay(&arm, &e.mirrored());
     let m = optimal::optimize(&arm, &e.mirrored(), &v, &Default::default()).unwrap();
     let ms = m.singular.as_ref().expect("a singular arc, mirrored");
@@ -404,10 +415,9 @@ fn a_bunch_with_a_lone_switching_at_its_start_is_solved_without_it() {
     assert_eq!(o.switch_counts(), [5, 1]);
 }
 
-/// The optimum at `target` (l = 0.2) on the 61×61 lattice's chain, and what a certified
-/// singular optimum of M1 found from the chain's chattering relay must satisfy:
-/// extremal, Kelley condition, torque inside ±2, below the relay (which approaches it from
-/// above); the same arc from the relay's own certificate with dense samples, its torque
+/// The optimum at `target` (l = 0.2) on the 61×61 lattice's chain, a certified singular
+/// optimum of M1 found from the chain's chattering relay ([`assert_singular_m1_optimum`]);
+/// the same arc from the relay's own certificate with dense samples, its torque
 /// history re-simulated by another integrator, meets the target; a tighter tolerance
 /// changes T by less than 1e-9; the mirrored target, on its own chain, has the same T.
 fn checked_lattice_singular(target: [f64; 2]) -> optimal::Optimum {
@@ -423,11 +433,8 @@ fn checked_lattice_singular(target: [f64; 2]) -> optimal::Optimum {
         t.analysis.unwrap().optimum.unwrap()
     };
     let o = optimum(target);
-    assert_eq!(o.certificate.status, PmpStatus::Extremal, "{:?}", o.note);
-    let arc = &o.singular.as_ref().expect("a singular arc").control.arc;
-    assert_eq!(arc.drive, 1);
-    assert!(arc.kelley_min > 0.0 && arc.torque_range[0] > -2.0 && arc.torque_range[1] < 2.0);
-    assert!(o.t_final < o.control.t_final() && o.control.t_final() - o.t_final < 1e-4);
+    assert!(o.singular.is_some(), "{:?}", o.note);
+    assert_singular_m1_optimum(&o);
     let at = |opts: &optimal::OptimumOptions| {
         let c = optimal::certify(&arm, &e, &o.control, &opts.certify).unwrap();
         optimal::singular_extremal(&arm, &e, &o.control, &c, opts).expect("a singular extremal")
@@ -443,9 +450,7 @@ fn checked_lattice_singular(target: [f64; 2]) -> optimal::Optimum {
         singular: Some(d),
         ..o.clone()
     };
-    let x = resimulate_singular(&arm, &resim);
-    let r = [x[0] - target[0], x[1], x[2] - target[1], x[3]];
-    assert!(r.iter().all(|v| v.abs() < 1e-9), "{r:?}");
+    assert_resimulated_meets(&arm, &resim, target);
     let tight = optimal::OptimumOptions {
         tol: Tolerance::uniform(1e-13),
         ..Default::default()

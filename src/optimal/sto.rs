@@ -781,15 +781,13 @@ fn second_order_of(
 
 /// Where the relay search ended short with switchings bunching up, solves for the
 /// singular extremal they approach and reports it instead when it is certified and no
-/// slower. Not where the bunch reads as an arc of order 2 ([`bunch`]): there
+/// slower. Not where the bunch reads as an arc of order 2 ([`order_two_bunch`]): there
 /// `∂σ_d''/∂M_d` vanishes, and with it the order-1 singular torque `−A/B` that the
 /// shooting integrates (on the 61×61 maps such shootings, 248 at l = 0.5 and 231 at
 /// l = 0.2, gave no arc at all; leaving them out cut the sweeps' CPU time by 18 % and
 /// 25 %, their outputs byte-identical).
 fn try_singular(arm: &Arm, e: &Endpoints, best: &mut Optimum, opts: &OptimumOptions) {
-    if let Ok(Some(b)) = bunch(arm, e, &best.control, &best.certificate, opts.tol)
-        && b.order == 2
-    {
+    if order_two_bunch(arm, e, best, opts) {
         return;
     }
     let Some(s) = singular_extremal(arm, e, &best.control, &best.certificate, opts) else {
