@@ -188,7 +188,8 @@ named_enum! {
         /// order 2, more than `chatter_switches`).
         MaxSwitchings = "max_switchings",
         /// No needle (down to 1e-5 T wide) could be inserted with the end conditions
-        /// restored.
+        /// restored, or the optimum after the last one misses them even restored at the
+        /// verification tolerance.
         NeedleInfeasible = "needle_infeasible",
         /// Not certified, but the certificate names no time at which to insert a needle
         /// (the end conditions or `H ≥ 0` fail rather than a switching function's sign).

@@ -8,6 +8,7 @@ use regionmap::integrate::{self, Tolerance};
 use regionmap::model::{Arm, Endpoints};
 use regionmap::modes::{Mode, OneSwitch, SwitchTimes};
 use regionmap::optimal::{self, PmpStatus};
+use regionmap::pipeline::Problem;
 use regionmap::three_switch::{self as solve, SolverOptions};
 
 fn best_relay(arm: &Arm, e: &Endpoints) -> (regionmap::control::Relay, f64) {
@@ -66,6 +67,19 @@ fn in_phi1_and_phi2_at_l0_the_twice_switching_drive_is_singular() {
             c.reason
         );
         assert_eq!(c.singular_drive, Some(twice));
+        // The search keeps it, and its second order names the free drive: the first-order
+        // conditions hold there (section 2 is time-optimal), they do not fail.
+        let o = optimal::optimize(&arm, &e, &u, &Default::default()).unwrap();
+        assert_eq!(
+            o.second_order.status,
+            regionmap::status::SecondOrderStatus::NotApplicable
+        );
+        let free = format!("σ{twice} vanishes identically");
+        assert!(
+            o.second_order.reason.contains(&free),
+            "{}",
+            o.second_order.reason
+        );
         seen[twice - 1] = true;
     }
     assert!(seen[0] && seen[1], "both kinds covered");
@@ -645,4 +659,64 @@ fn where_the_search_ends_short_it_says_why_and_the_reason_is_true() {
         .unwrap();
     assert!(certified.certificate.status.is_certified());
     assert_eq!(certified.short, None);
+}
+
+/// `x(T)` of relay `u` from rest at 0, arc by arc, by the `differential-equations` crate
+/// ([`common::reference_piece`]).
+fn resimulate_relay(arm: &Arm, u: &regionmap::control::Relay) -> [f64; 4] {
+    let mut x = [0.0; 4];
+    for arc in u.arcs() {
+        x = common::reference_piece(arm, x, arc.t0, arc.t1, &|_| arc.m);
+    }
+    x
+}
+
+fn end_error(x: [f64; 4], target: [f64; 2]) -> f64 {
+    [x[0] - target[0], x[1], x[2] - target[1], x[3]]
+        .iter()
+        .fold(0.0, |m, v| m.max(v.abs()))
+}
+
+/// Near the mass matrix's bound (l = 0.6 of at most 0.667) the integration at the default
+/// tolerance 1e-12 ends up to 3.4e-9 off, more than the end conditions' 1e-9: the search
+/// then found no usable point from the three-switch control and reported a slower
+/// extremal of the chain (T = 2.94 against 2.44), and the certificate called the
+/// three-switch control one that misses its target. Checked against another integrator:
+/// the three-switch control meets the target, so the certified optimum must be faster
+/// and meet it too, and a tighter tolerance must not move it.
+#[test]
+fn near_the_mass_matrix_bound_the_optimum_is_verified_by_the_tighter_re_simulation() {
+    let arm = Arm::paper().with_l(0.6).unwrap();
+    // A node of the 31×31 lattice, where the optimal sweep reported T_opt > T.
+    let target = [-5.8643062867009474, -3.7699111843077517];
+    let problem = Problem::builder().arm(arm).grid(31).build().unwrap();
+    let t = problem.solve_optimal(target).unwrap();
+    let best = t.answer.best().unwrap();
+    let u3 = best.mode.relay(&arm, best.times).unwrap();
+    let e = t.endpoints;
+    assert!(end_error(resimulate_relay(&arm, &u3), target) < 1e-9);
+    // The certificate judges the end conditions as the crate does: not "misses its target".
+    let pmp = optimal::certify(&arm, &e, &u3, &Default::default()).unwrap();
+    assert!(pmp.residual <= 1e-9, "{:?}", pmp.reason);
+    let o = t.analysis.as_ref().unwrap().optimum.as_ref().unwrap();
+    assert_eq!(o.certificate.status, PmpStatus::Extremal, "{:?}", o.note);
+    assert!(
+        o.t_final <= best.times.t_final,
+        "{} > {}",
+        o.t_final,
+        best.times.t_final
+    );
+    assert!(end_error(resimulate_relay(&arm, &o.control), target) < 1e-9);
+    // At a tolerance ten times tighter the search from the three-switch control reaches
+    // the same T.
+    let mut tight = problem.optimum_options();
+    tight.tol = Tolerance::uniform(1e-13);
+    tight.certify.tol = Tolerance::uniform(1e-13);
+    let ot = optimal::optimize(&arm, &e, &u3, &tight).unwrap();
+    assert!(
+        (ot.t_final - o.t_final).abs() < 1e-9,
+        "{} vs {}",
+        ot.t_final,
+        o.t_final
+    );
 }

@@ -25,7 +25,7 @@ pub fn verification_tol(tol: Tolerance) -> Tolerance {
 }
 
 use crate::control::{Arc, ArcKind, Control, Relay};
-use crate::model::{Arm, State, dynamics};
+use crate::model::{Arm, Endpoints, State, dynamics};
 use crate::numerics::{IDENTITY, Mat4, illinois, mat_mul, mat_vec};
 use dop853::{Flow, Options, Rhs, integrate};
 
@@ -198,6 +198,27 @@ pub fn final_state(
         (x, h) = advance(&StateFlow { arm, m: arc.m }, arc.t0, arc.t1, x, h, tol)?;
     }
     Ok(x)
+}
+
+/// `max |(3.2)|`: how far `u` from the start of `e` ends from its target at rest, by
+/// [`final_state`] at `tol`.
+///
+/// ```
+/// use regionmap::{control::Relay, integrate, model::{Arm, Endpoints}};
+/// let arm = Arm::new(1.0 / 3.0, 1.0 / 3.0, 0.0, 2.0).unwrap(); // l = 0: (4.5) is exact
+/// let u = Relay::new([2.0, 1.0], [1, 1], [vec![1.0], vec![5.0 / 6.0, 11.0 / 6.0]], 2.0).unwrap();
+/// let e = Endpoints::from_origin([1.0, 2.0]);
+/// assert!(integrate::end_residual(&arm, &e, &u, integrate::DEFAULT_TOL).unwrap() < 1e-12);
+/// ```
+pub fn end_residual(
+    arm: &Arm,
+    e: &Endpoints,
+    u: &Relay,
+    tol: Tolerance,
+) -> Result<f64, IntegrationError> {
+    let x = final_state(arm, e.x0(), u, tol)?;
+    let xf = e.x_target();
+    Ok((0..4).fold(0.0f64, |m, i| m.max((x[i] - xf[i]).abs())))
 }
 
 /// The state at `b` from `x` at `a` under `flow` (with `c, s`), starting with step `h`;

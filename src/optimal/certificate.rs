@@ -13,7 +13,7 @@ use nalgebra::DMatrix;
 
 use super::options::CertifyOptions;
 use crate::control::Relay;
-use crate::integrate::{self, IntegrationError, StmSample};
+use crate::integrate::{self, IntegrationError, StmSample, verification_tol};
 use crate::model::{Arm, Endpoints, State, dynamics};
 use crate::numerics::{IDENTITY, Mat4, dot, invert, mat_mul, mat_vec, transpose};
 pub use crate::status::PmpStatus;
@@ -128,7 +128,12 @@ pub fn certify(
         suffix[k] = mat_mul(&suffix[k + 1], &flows.stms[k]);
     }
     let x_end = *flows.states.last().expect("non-empty");
-    let residual = (0..4).fold(0.0f64, |m, i| m.max((x_end[i] - xf[i]).abs()));
+    let mut residual = (0..4).fold(0.0f64, |m, i| m.max((x_end[i] - xf[i]).abs()));
+    if residual > opts.residual_tol {
+        // Judged, as every reported residual, by the verifying re-simulation: the error
+        // of the integration at `opts.tol` can exceed the bound (l = 0.6: 3.4e-9).
+        residual = integrate::end_residual(arm, e, &u, verification_tol(opts.tol))?;
+    }
     // Rows g_d(τ) = Φ(T, τ) b_d(x(τ)) of the switching conditions.
     let mut rows: Vec<State> = Vec::new();
     let mut switch_list: Vec<(usize, f64)> = Vec::new();

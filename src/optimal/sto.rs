@@ -611,6 +611,32 @@ pub fn optimize_below(
     ))
 }
 
+/// `u` with its residual `max |(3.2)|` by re-simulation at the verification tolerance;
+/// where that exceeds `opts.residual_tol` (the search integrates at `opts.tol`, whose
+/// error can exceed it near the mass matrix's bound: 3.4e-9 at l = 0.6), `u` restored to
+/// the end conditions at the verification tolerance instead, where that meets them better.
+fn verified(
+    arm: &Arm,
+    e: &Endpoints,
+    u: Relay,
+    opts: &OptimumOptions,
+) -> Result<(Relay, f64), OptimumFailure> {
+    let verify_tol = verification_tol(opts.tol);
+    let residual = integrate::end_residual(arm, e, &u, verify_tol)?;
+    if residual <= opts.residual_tol {
+        return Ok((u, residual));
+    }
+    // Within a tenth of the bound: the integration's own error at the verification
+    // tolerance is some 1e-11 there.
+    let aim = 0.1 * opts.residual_tol;
+    let Ok((p, _)) = restore(arm, e, &Durations::from_relay(&u), verify_tol, aim, &[], 15) else {
+        return Ok((u, residual));
+    };
+    let v = normalized(&p.relay());
+    let r = integrate::end_residual(arm, e, &v, verify_tol)?;
+    Ok(if r < residual { (v, r) } else { (u, residual) })
+}
+
 /// The search of [`search`] from a restored point, within `limits`.
 fn search_from(
     arm: &Arm,
@@ -620,12 +646,9 @@ fn search_from(
     singular: bool,
     limits: Limits,
 ) -> Result<Optimum, OptimumFailure> {
-    let verify_tol = verification_tol(opts.tol);
     let aim = 1e-2 * opts.residual_tol;
-    let xf = e.x_target();
     let finish = |u: Relay, needles: usize, iterations: usize| -> Result<Optimum, OptimumFailure> {
-        let x = integrate::final_state(arm, e.x0(), &u, verify_tol)?;
-        let residual = (0..4).fold(0.0f64, |m, i| m.max((x[i] - xf[i]).abs()));
+        let (u, residual) = verified(arm, e, u, opts)?;
         let certificate = certify(arm, e, &u, &opts.certify)?;
         Ok(Optimum {
             t_final: u.t_final(),
@@ -672,7 +695,7 @@ fn search_from(
         }
         let candidate = finish(normalized(&found.relay()), needles, iterations)?;
         let gain = best.as_ref().map_or(start.t_final(), |b| b.t_final) - candidate.t_final;
-        let usable = candidate.residual <= opts.residual_tol;
+        let (usable, missed) = (candidate.residual <= opts.residual_tol, candidate.residual);
         let best = match best {
             _ if usable && gain >= -1e-12 => best.insert(candidate),
             Some(ref mut b) => b,
@@ -697,19 +720,23 @@ fn search_from(
         if settled(best) || needles >= limits.needles || negligible {
             if !settled(best) {
                 let (d, t) = best.certificate.violation_at.unwrap_or((0, 0.0));
-                best.short = Some(if negligible {
-                    ShortReason::NegligibleGain
-                } else {
-                    ShortReason::MaxNeedles
+                best.short = Some(match (negligible, usable) {
+                    (false, _) => ShortReason::MaxNeedles,
+                    (true, true) => ShortReason::NegligibleGain,
+                    (true, false) => ShortReason::NeedleInfeasible,
                 });
-                best.note = Some(if negligible {
-                    format!(
+                best.note = Some(match (negligible, usable) {
+                    (false, _) => format!("stopped after {needles} needles"),
+                    (true, true) => format!(
                         "stopped: the last needle gained {gain:.1e} in T; remaining violation {:.1e} of σ{d} near t = {t:.4} \
                          (switchings bunching up there suggest a singular arc, which relay controls only approach)",
                         best.certificate.max_violation
-                    )
-                } else {
-                    format!("stopped after {needles} needles")
+                    ),
+                    (true, false) => format!(
+                        "stopped: the optimum after the last needle misses the target by {missed:.1e}, \
+                         restored at the verification tolerance too; remaining violation {:.1e} of σ{d} near t = {t:.4}",
+                        best.certificate.max_violation
+                    ),
                 });
             }
             break;
@@ -768,6 +795,19 @@ fn second_order_of(
         return Ok(SecondOrder::bare(
             SecondOrderStatus::NotApplicable,
             "a singular arc: the bang-bang sufficient conditions do not apply",
+        ));
+    }
+    if let (PmpStatus::Singular, Some(d)) =
+        (best.certificate.status, best.certificate.singular_drive)
+        && best.residual <= opts.residual_tol
+    {
+        // The first-order conditions hold; they leave M_d free (l = 0, inside Φ1 and Φ2).
+        return Ok(SecondOrder::bare(
+            SecondOrderStatus::NotApplicable,
+            format!(
+                "σ{d} vanishes identically (the maximum principle leaves M{d} undetermined): \
+                 the bang-bang sufficient conditions do not apply"
+            ),
         ));
     }
     if best.certificate.status != PmpStatus::Extremal || best.residual > opts.residual_tol {

@@ -239,8 +239,7 @@ pub fn residual(
         Ok(u) => u,
         Err(_) => return Ok(f64::INFINITY),
     };
-    let x = integrate::final_state(arm, e.x0(), &u, tol)?;
-    Ok(max_abs(&residual_vec(&x, &e.x_target())))
+    integrate::end_residual(arm, e, &u, tol)
 }
 
 /// Levenberg–Marquardt from `guess` (with its linearization if known); returns the
