@@ -216,9 +216,7 @@ pub fn end_residual(
     u: &Relay,
     tol: Tolerance,
 ) -> Result<f64, IntegrationError> {
-    let x = final_state(arm, e.x0(), u, tol)?;
-    let xf = e.x_target();
-    Ok((0..4).fold(0.0f64, |m, i| m.max((x[i] - xf[i]).abs())))
+    Ok(e.miss(&final_state(arm, e.x0(), u, tol)?))
 }
 
 /// The state at `b` from `x` at `a` under `flow` (with `c, s`), starting with step `h`;

@@ -435,6 +435,19 @@ impl Endpoints {
         [t[0], 0.0, t[1], 0.0]
     }
 
+    /// `max |(3.2)|` of an end state `x` (rotated): its largest distance from the target
+    /// at rest, over the four components.
+    ///
+    /// ```
+    /// use regionmap::model::Endpoints;
+    /// let e = Endpoints::from_origin([1.0, 2.0]);
+    /// assert_eq!(e.miss(&[1.0, 0.25, 2.0, -0.5]), 0.5);
+    /// ```
+    pub fn miss(&self, x: &State) -> f64 {
+        let xf = self.x_target();
+        (0..4).fold(0.0f64, |m, i| m.max((x[i] - xf[i]).abs()))
+    }
+
     /// The mirror image `(φ, M) → (−φ, −M)`: start `−φ⁰`, target `−φᵀ`. Mode `(α, β)`
     /// here is mode `(1−α, 1−β)` there, with the same times. When `φ1⁰ = φ2⁰` this is the
     /// central symmetry about the start (the dynamics see only `φ1 − φ2`).

@@ -120,7 +120,6 @@ pub fn certify(
 ) -> Result<Certificate, IntegrationError> {
     let u = normalized(u);
     let x0 = e.x0();
-    let xf = e.x_target();
     let (flows, samples) = integrate::stm_samples(arm, x0, &u, opts.samples_per_unit, opts.tol)?;
     let n_arcs = flows.stms.len();
     let mut suffix = vec![IDENTITY; n_arcs + 1];
@@ -128,7 +127,7 @@ pub fn certify(
         suffix[k] = mat_mul(&suffix[k + 1], &flows.stms[k]);
     }
     let x_end = *flows.states.last().expect("non-empty");
-    let mut residual = (0..4).fold(0.0f64, |m, i| m.max((x_end[i] - xf[i]).abs()));
+    let mut residual = e.miss(&x_end);
     if residual > opts.residual_tol {
         // Judged, as every reported residual, by the verifying re-simulation: the error
         // of the integration at `opts.tol` can exceed the bound (l = 0.6: 3.4e-9).

@@ -553,8 +553,7 @@ impl SingularSolution {
             let sim = simulate(arm, e, c, &times, tol)?;
             let control = control_of(c, &sim);
             let x = crate::integrate::end_state(arm, e.x0(), &control, tol)?;
-            let xf = e.x_target();
-            let err = (0..4).map(|i| (x[i] - xf[i]).abs()).fold(0.0, f64::max);
+            let err = e.miss(&x);
             if err <= aim || n >= 8192 {
                 return Ok((control, err));
             }

@@ -695,7 +695,8 @@ fn search_from(
         }
         let candidate = finish(normalized(&found.relay()), needles, iterations)?;
         let gain = best.as_ref().map_or(start.t_final(), |b| b.t_final) - candidate.t_final;
-        let (usable, missed) = (candidate.residual <= opts.residual_tol, candidate.residual);
+        let missed = candidate.residual;
+        let usable = missed <= opts.residual_tol;
         let best = match best {
             _ if usable && gain >= -1e-12 => best.insert(candidate),
             Some(ref mut b) => b,
@@ -720,24 +721,29 @@ fn search_from(
         if settled(best) || needles >= limits.needles || negligible {
             if !settled(best) {
                 let (d, t) = best.certificate.violation_at.unwrap_or((0, 0.0));
-                best.short = Some(match (negligible, usable) {
-                    (false, _) => ShortReason::MaxNeedles,
-                    (true, true) => ShortReason::NegligibleGain,
-                    (true, false) => ShortReason::NeedleInfeasible,
-                });
-                best.note = Some(match (negligible, usable) {
-                    (false, _) => format!("stopped after {needles} needles"),
-                    (true, true) => format!(
-                        "stopped: the last needle gained {gain:.1e} in T; remaining violation {:.1e} of σ{d} near t = {t:.4} \
-                         (switchings bunching up there suggest a singular arc, which relay controls only approach)",
-                        best.certificate.max_violation
+                let (short, note) = match (negligible, usable) {
+                    (false, _) => (
+                        ShortReason::MaxNeedles,
+                        format!("stopped after {needles} needles"),
                     ),
-                    (true, false) => format!(
-                        "stopped: the optimum after the last needle misses the target by {missed:.1e}, \
-                         restored at the verification tolerance too; remaining violation {:.1e} of σ{d} near t = {t:.4}",
-                        best.certificate.max_violation
+                    (true, true) => (
+                        ShortReason::NegligibleGain,
+                        format!(
+                            "stopped: the last needle gained {gain:.1e} in T; remaining violation {:.1e} of σ{d} near t = {t:.4} \
+                             (switchings bunching up there suggest a singular arc, which relay controls only approach)",
+                            best.certificate.max_violation
+                        ),
                     ),
-                });
+                    (true, false) => (
+                        ShortReason::NeedleInfeasible,
+                        format!(
+                            "stopped: the optimum after the last needle misses the target by {missed:.1e}, \
+                             restored at the verification tolerance too; remaining violation {:.1e} of σ{d} near t = {t:.4}",
+                            best.certificate.max_violation
+                        ),
+                    ),
+                };
+                (best.short, best.note) = (Some(short), Some(note));
             }
             break;
         }
