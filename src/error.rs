@@ -55,6 +55,18 @@ pub(crate) fn count_in_range(
     }
 }
 
+/// Checks a bound on `max |(3.2)|` (`residual_tol` of the solver, the certificate and the
+/// optimum search) against `1e-13 ≤ v ≤ 1e-3`.
+pub(crate) fn residual_tol_in_range(v: f64) -> Result<(), OptionError> {
+    in_range(
+        "residual_tol",
+        v,
+        1e-13,
+        1e-3,
+        "must be between 1e-13 and 1e-3",
+    )
+}
+
 /// Checks both tolerances of an integration tolerance against `1e-14 ≤ tol ≤ 1e-6`.
 pub(crate) fn tolerance_in_range(
     param: &'static str,
@@ -63,4 +75,47 @@ pub(crate) fn tolerance_in_range(
     let rule = "must be between 1e-14 and 1e-6";
     in_range(param, tol.rtol.min(tol.atol), 1e-14, 1e-6, rule)?;
     in_range(param, tol.rtol.max(tol.atol), 1e-14, 1e-6, rule)
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::optimal::{CertifyOptions, OptimumOptions};
+    use crate::three_switch::SolverOptions;
+
+    /// The one rule for `residual_tol`, whichever options carry it: the bounds hold, just
+    /// outside them (and NaN) the error names the option and the rule.
+    #[test]
+    fn every_residual_tol_obeys_one_rule() {
+        let checks: [fn(f64) -> Result<(), super::OptionError>; 3] = [
+            |v| {
+                SolverOptions {
+                    residual_tol: v,
+                    ..SolverOptions::default()
+                }
+                .validate()
+            },
+            |v| {
+                CertifyOptions {
+                    residual_tol: v,
+                    ..CertifyOptions::default()
+                }
+                .validate()
+            },
+            |v| {
+                OptimumOptions {
+                    residual_tol: v,
+                    ..OptimumOptions::default()
+                }
+                .validate()
+            },
+        ];
+        for check in checks {
+            assert!(check(1e-13).is_ok() && check(1e-3).is_ok());
+            for bad in [0.99e-13, 1.01e-3, f64::NAN] {
+                let err = check(bad).unwrap_err();
+                assert_eq!(err.param, "residual_tol");
+                assert_eq!(err.rule, "must be between 1e-13 and 1e-3");
+            }
+        }
+    }
 }

@@ -1,6 +1,8 @@
 //! Options of the maximum-principle certificate and of the optimum search.
 
-use crate::error::{OptionError, count_in_range, in_range, tolerance_in_range};
+use crate::error::{
+    OptionError, count_in_range, in_range, residual_tol_in_range, tolerance_in_range,
+};
 use crate::integrate::{self, Tolerance};
 
 /// Options of the certificate.
@@ -55,13 +57,7 @@ impl CertifyOptions {
             1e-2,
             "must be between 0 and 1e-2",
         )?;
-        in_range(
-            "residual_tol",
-            self.residual_tol,
-            1e-13,
-            1e-3,
-            "must be between 1e-13 and 1e-3",
-        )
+        residual_tol_in_range(self.residual_tol)
     }
 }
 
@@ -162,13 +158,7 @@ impl OptimumOptions {
     /// Checks every field (the rules are in the messages).
     pub fn validate(&self) -> Result<(), OptionError> {
         tolerance_in_range("tol", self.tol)?;
-        in_range(
-            "residual_tol",
-            self.residual_tol,
-            1e-13,
-            1e-3,
-            "must be between 1e-13 and 1e-3",
-        )?;
+        residual_tol_in_range(self.residual_tol)?;
         count_in_range(
             "max_needles",
             self.max_needles,

@@ -9,7 +9,7 @@ use std::fmt;
 
 use thiserror::Error;
 
-use crate::error::{OptionError, count_in_range, in_range, tolerance_in_range};
+use crate::error::{OptionError, count_in_range, residual_tol_in_range, tolerance_in_range};
 use crate::integrate::{self, IntegrationError, Tolerance};
 use crate::model::State;
 use crate::modes::{Mode, Region, SwitchTimes};
@@ -51,13 +51,7 @@ impl SolverOptions {
     /// Checks every field (the rules are in the messages).
     pub fn validate(&self) -> Result<(), OptionError> {
         tolerance_in_range("tol", self.tol)?;
-        in_range(
-            "residual_tol",
-            self.residual_tol,
-            1e-13,
-            1e-3,
-            "must be between 1e-13 and 1e-3",
-        )?;
+        residual_tol_in_range(self.residual_tol)?;
         count_in_range(
             "max_iter",
             self.max_iter,
