@@ -129,6 +129,21 @@ fn strict_with_null_dimension_one(target: [f64; 2]) -> (Arm, Endpoints, Optimum)
     (arm, e, o)
 }
 
+/// `(T(ε) + T(−ε) − 2 T(0)) / ε²` along the second-order verdict's eigenvector, each point
+/// restored onto the end conditions: `λ + O(ε²)` for the eigenvalue `λ`.
+fn curvature_along_eigenvector(arm: &Arm, e: &Endpoints, o: &Optimum, eps: f64) -> f64 {
+    let v = o.second_order.direction.clone().unwrap();
+    let d0 = durations(&o.control);
+    let n0 = o.control.switches(0).len() + 1;
+    let t_of = |d: &[f64]| d[..n0].iter().sum::<f64>();
+    let t0 = t_of(&restore(arm, e, &o.control, &d0));
+    let moved = |s: f64| -> f64 {
+        let d: Vec<f64> = d0.iter().zip(&v).map(|(a, b)| a + s * eps * b).collect();
+        t_of(&restore(arm, e, &o.control, &d))
+    };
+    (moved(1.0) + moved(-1.0) - 2.0 * t0) / (eps * eps)
+}
+
 #[test]
 fn the_reduced_hessian_predicts_t_along_a_feasible_curve() {
     // NOTES: l = 0.5, target (1, 2): the optimum switches twice on each drive (six arcs,
@@ -136,18 +151,10 @@ fn the_reduced_hessian_predicts_t_along_a_feasible_curve() {
     let (arm, e, o) = strict_with_null_dimension_one([1.0, 2.0]);
     let so = &o.second_order;
     let lam = so.min_eigenvalue.unwrap();
-    let v = so.direction.clone().unwrap();
-    let d0 = durations(&o.control);
-    let n0 = o.control.switches(0).len() + 1;
-    let t_of = |d: &[f64]| d[..n0].iter().sum::<f64>();
-    let t0 = t_of(&restore(&arm, &e, &o.control, &d0));
+    // Its number is decided: doubling the difference step changes it by little.
+    assert!(so.min_eigenvalue_error.unwrap() <= 1e-4 * lam.abs());
     for eps in [2e-3, 1e-3] {
-        let moved = |s: f64| -> f64 {
-            let d: Vec<f64> = d0.iter().zip(&v).map(|(a, b)| a + s * eps * b).collect();
-            t_of(&restore(&arm, &e, &o.control, &d))
-        };
-        // T(ε) + T(−ε) − 2 T(0) = λ ε² + O(ε⁴).
-        let measured = (moved(1.0) + moved(-1.0) - 2.0 * t0) / (eps * eps);
+        let measured = curvature_along_eigenvector(&arm, &e, &o, eps);
         println!("eps {eps:.0e}: measured {measured:.6}, reduced Hessian {lam:.6}");
         assert!(
             (measured - lam).abs() <= 1e-3 * lam.abs(),
@@ -232,4 +239,31 @@ fn a_double_switching_is_tested_for_either_order_against_t_measured_on_each_side
         );
     }
     assert_eq!(seen, [true, true], "the two sides are the two orders");
+}
+
+#[test]
+fn near_the_mass_matrix_bound_a_hessian_its_differences_cannot_fix_is_no_verdict() {
+    // l = 0.6 (the bound is 0.667), the 31×31 lattice, (−6.283, −5.445): the optimum
+    // (M1 +−+, M2 −+−+−, null space of dimension 3) read `strict_local_minimum` with a
+    // smallest eigenvalue of 3.6e-3, and `not_a_minimum` (−1.3e-3) at a point 3e-9 away.
+    // T measured along the eigenvector (restored by finite differences, as above) curves
+    // by some 0.12: the reduced Hessian's number is far off, as its change with twice the
+    // difference step says; it cannot decide the sign, so there is no verdict.
+    let arm = Arm::paper().with_l(0.6).unwrap();
+    let problem = Problem::builder().arm(arm).grid(31).build().unwrap();
+    let (e, o) = optimum(&problem, [-std::f64::consts::TAU, -5.445427266222309]);
+    let so = &o.second_order;
+    assert_eq!(so.status, SecondOrderStatus::Inconclusive, "{}", so.reason);
+    assert_eq!(so.null_dimension, Some(3));
+    let (lam, err) = (so.min_eigenvalue.unwrap(), so.min_eigenvalue_error.unwrap());
+    let measured = curvature_along_eigenvector(&arm, &e, &o, 2.5e-4);
+    println!("measured {measured:.6}, reduced Hessian {lam:.6} ± {err:.2e}");
+    assert!(
+        (measured - lam).abs() > lam.abs(),
+        "measured {measured}, Hessian {lam}"
+    );
+    assert!(
+        (measured - lam).abs() <= err,
+        "measured {measured}, Hessian {lam} ± {err}"
+    );
 }

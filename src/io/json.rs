@@ -125,6 +125,7 @@ pub fn optimum_json(o: &Optimum, scale: Option<Scale>) -> Value {
         "second_order": {
             "status": o.second_order.status,
             "min_eigenvalue": o.second_order.min_eigenvalue,
+            "min_eigenvalue_error": o.second_order.min_eigenvalue_error,
             "null_dimension": o.second_order.null_dimension,
             "reason": o.second_order.reason,
             "double_switch": o.second_order.double_switch.map(|d| json!({

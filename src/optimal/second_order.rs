@@ -22,7 +22,7 @@ use super::certificate::CostateSample;
 use super::options::OptimumOptions;
 use super::switching::{Durations, constraints};
 use crate::control::Relay;
-use crate::integrate::IntegrationError;
+use crate::integrate::{IntegrationError, Tolerance};
 use crate::model::{Arm, Endpoints};
 pub use crate::status::SecondOrderStatus;
 
@@ -35,6 +35,10 @@ pub struct SecondOrder {
     /// double switching, of the order the verdict names, both in `double_switch`); `None`
     /// where the null space is {0} or the test did not get that far.
     pub min_eigenvalue: Option<f64>,
+    /// The error estimate of `min_eigenvalue`: its change when the difference step of the
+    /// reduced Hessian is doubled (the verdict is `inconclusive` where it is not larger
+    /// than this, see [`EIGEN_TOL`]); `None` with it.
+    pub min_eigenvalue_error: Option<f64>,
     /// Dimension of the null space of the constraint Jacobian (unknowns − 5 when the end
     /// conditions are regular); `None` where the test did not get that far.
     pub null_dimension: Option<usize>,
@@ -64,6 +68,7 @@ impl SecondOrder {
         Self {
             status,
             min_eigenvalue: None,
+            min_eigenvalue_error: None,
             null_dimension: None,
             reason: reason.into(),
             direction: None,
@@ -78,7 +83,12 @@ impl SecondOrder {
 pub const STRICT_MARGIN: f64 = 1e-4;
 
 /// Relative size (to the largest eigenvalue, at least 1) below which an eigenvalue of
-/// the reduced Hessian counts as 0 (finite-difference round-off).
+/// the reduced Hessian counts as 0 (finite-difference round-off). An eigenvalue counts as
+/// 0 too within its error, estimated as its change when the difference step is doubled:
+/// near the mass matrix's bound the differences are far off (l = 0.6, (−6.283, −5.445):
+/// the smallest eigenvalue read 3.6e-3 at one point, −1.3e-3 at a point 3e-9 away, and
+/// 0.46 more with twice the step, at either tolerance, while T along its eigenvector
+/// curves by 0.12; at the 150 comparison targets the change is at most 6e-4 of it).
 pub const EIGEN_TOL: f64 = 1e-5;
 
 /// The window within which two switchings of `u` count as simultaneous.
@@ -291,21 +301,32 @@ pub fn second_order(
         });
     }
     let z = null_basis(&j, rank);
+    let h = hessian_step(&dur);
+    let tol = opts.tol;
     let Some(pair) = pair else {
-        let hr = reduced_hessian(arm, e, &dur, &z, &mu, opts)?;
-        let v = Verdict::of(&hr, &z);
+        let hr = reduced_hessian(arm, e, &dur, &z, &mu, h, tol)?;
+        let hr2 = reduced_hessian(arm, e, &dur, &z, &mu, 2.0 * h, tol)?;
+        let v = Verdict::of(&hr, &hr2, &z);
         let reason = match v.status {
             SecondOrderStatus::StrictLocalMinimum => format!(
-                "reduced Hessian positive definite on the {null_dimension}-dimensional null space"
+                "reduced Hessian positive definite on the {null_dimension}-dimensional null space{}",
+                v.margin()
             ),
-            SecondOrderStatus::NotAMinimum => "the reduced Hessian has a negative eigenvalue: shifting the switchings along its eigenvector lowers T".into(),
-            _ => "the smallest eigenvalue of the reduced Hessian is 0 within round-off".into(),
+            SecondOrderStatus::NotAMinimum => format!(
+                "the reduced Hessian has a negative eigenvalue: shifting the switchings along its eigenvector lowers T{}",
+                v.margin()
+            ),
+            _ => format!(
+                "the smallest eigenvalue of the reduced Hessian is 0 within round-off{}",
+                v.margin()
+            ),
         };
         return Ok(v.report(null_dimension, reason, None));
     };
     let delta = delta_gradient(&dur, pair);
-    let hrs = reduced_hessians_by_order(arm, e, &dur, &z, &mu, &j, &delta, opts)?;
-    let vs = hrs.map(|hr| Verdict::of(&hr, &z));
+    let hrs = reduced_hessians_by_order(arm, e, &dur, &z, &mu, &delta, h, tol)?;
+    let hrs2 = reduced_hessians_by_order(arm, e, &dur, &z, &mu, &delta, 2.0 * h, tol)?;
+    let vs = [0, 1].map(|k| Verdict::of(&hrs[k], &hrs2[k], &z));
     let double = double.map(|d| DoubleSwitch {
         min_eigenvalues: Some([vs[0].lam_min, vs[1].lam_min]),
         ..d
@@ -329,7 +350,8 @@ pub fn second_order(
             "with {first} switching first at the double switching t = {tau:.6}, the reduced Hessian has a negative eigenvalue: shifting the switchings along its eigenvector lowers T"
         ),
         _ => format!(
-            "with {first} switching first at the double switching t = {tau:.6}, the smallest eigenvalue of the reduced Hessian is 0 within round-off"
+            "with {first} switching first at the double switching t = {tau:.6}, the smallest eigenvalue of the reduced Hessian is 0 within round-off{}",
+            v.margin()
         ),
     };
     Ok(v.report(null_dimension, reason, double))
@@ -340,13 +362,25 @@ pub fn second_order(
 struct Verdict {
     status: SecondOrderStatus,
     lam_min: f64,
+    /// The estimated error of `lam_min`: its change with twice the difference step.
+    error: f64,
     direction: Vec<f64>,
 }
 
+/// The smallest eigenvalue of a symmetric matrix.
+fn smallest_eigenvalue(m: &DMatrix<f64>) -> f64 {
+    m.clone()
+        .symmetric_eigen()
+        .eigenvalues
+        .iter()
+        .fold(f64::INFINITY, |a, &b| a.min(b))
+}
+
 impl Verdict {
-    /// From the reduced Hessian `hr` on the null-space basis `z`: positive definite,
-    /// negative eigenvalue, or 0 within [`EIGEN_TOL`].
-    fn of(hr: &DMatrix<f64>, z: &DMatrix<f64>) -> Self {
+    /// From the reduced Hessian `hr` on the null-space basis `z` (and `hr2`, the same by
+    /// twice the difference step): positive definite, negative eigenvalue, or 0 within
+    /// [`EIGEN_TOL`] or within the error of the smallest eigenvalue.
+    fn of(hr: &DMatrix<f64>, hr2: &DMatrix<f64>, z: &DMatrix<f64>) -> Self {
         let eig = hr.clone().symmetric_eigen();
         let (k_min, &lam_min) = eig
             .eigenvalues
@@ -359,9 +393,11 @@ impl Verdict {
             .iter()
             .copied()
             .collect();
-        let status = if lam_min > EIGEN_TOL * scale {
+        let error = (smallest_eigenvalue(hr2) - lam_min).abs();
+        let band = (EIGEN_TOL * scale).max(error);
+        let status = if lam_min > band {
             SecondOrderStatus::StrictLocalMinimum
-        } else if lam_min < -EIGEN_TOL * scale {
+        } else if lam_min < -band {
             SecondOrderStatus::NotAMinimum
         } else {
             SecondOrderStatus::Inconclusive
@@ -369,8 +405,17 @@ impl Verdict {
         Self {
             status,
             lam_min,
+            error,
             direction,
         }
+    }
+
+    /// The smallest eigenvalue and its error, for the reason.
+    fn margin(&self) -> String {
+        format!(
+            " (smallest eigenvalue {:.3e}, its change with twice the difference step {:.1e})",
+            self.lam_min, self.error
+        )
     }
 
     fn report(
@@ -382,6 +427,7 @@ impl Verdict {
         SecondOrder {
             status: self.status,
             min_eigenvalue: Some(self.lam_min),
+            min_eigenvalue_error: Some(self.error),
             null_dimension: Some(null_dimension),
             reason,
             direction: Some(self.direction),
@@ -431,14 +477,14 @@ fn hessian_step(dur: &Durations) -> f64 {
     1e-5 * dur.t_final().max(1.0)
 }
 
-/// The constraint Jacobian at the durations of `dur` moved by `s·v`.
+/// The constraint Jacobian at the durations of `dur` moved by `s·v` (integrated at `tol`).
 fn jacobian_along(
     arm: &Arm,
     e: &Endpoints,
     dur: &Durations,
     v: &DVectorView<f64>,
     s: f64,
-    opts: &OptimumOptions,
+    tol: Tolerance,
 ) -> Result<DMatrix<f64>, IntegrationError> {
     let p: Vec<f64> = dur
         .flat()
@@ -446,24 +492,25 @@ fn jacobian_along(
         .zip(v.iter())
         .map(|(a, b)| a + s * b)
         .collect();
-    Ok(constraints(arm, e, &dur.with_flat(&p), opts.tol)?.1)
+    Ok(constraints(arm, e, &dur.with_flat(&p), tol)?.1)
 }
 
-/// `Zᵀ ∇²(μᵀc) Z` by central differences of the exact Jacobian along each column of Z.
+/// `Zᵀ ∇²(μᵀc) Z` by central differences (step `h`) of the exact Jacobian (at `tol`)
+/// along each column of Z.
 fn reduced_hessian(
     arm: &Arm,
     e: &Endpoints,
     dur: &Durations,
     z: &DMatrix<f64>,
     mu: &DVector<f64>,
-    opts: &OptimumOptions,
+    h: f64,
+    tol: Tolerance,
 ) -> Result<DMatrix<f64>, IntegrationError> {
-    let h = hessian_step(dur);
     let k = z.ncols();
     let mut wz = DMatrix::zeros(dur.len(), k);
     for col in 0..k {
-        let jp = jacobian_along(arm, e, dur, &z.column(col), h, opts)?;
-        let jm = jacobian_along(arm, e, dur, &z.column(col), -h, opts)?;
+        let jp = jacobian_along(arm, e, dur, &z.column(col), h, tol)?;
+        let jm = jacobian_along(arm, e, dur, &z.column(col), -h, tol)?;
         wz.set_column(col, &((jp - jm).transpose() * mu / (2.0 * h)));
     }
     Ok(projected(z, wz))
@@ -478,7 +525,7 @@ fn projected(z: &DMatrix<f64>, w: DMatrix<f64>) -> DMatrix<f64> {
 /// [`reduced_hessian`] on either side of a double switching (`delta`: [`delta_gradient`]):
 /// [M1 first (`δ > 0`), M2 first]. The problem is C² on each side only, so each column's
 /// derivative is the one-sided second-order difference from that side, `(−3G(0) +
-/// 4G(±h) − G(±2h))/(±2h)` of `G(s) = J(d + s z)ᵀμ`; `j` is the Jacobian at `dur`.
+/// 4G(±h) − G(±2h))/(±2h)` of `G(s) = J(d + s z)ᵀμ` (Jacobians at `tol`).
 #[allow(clippy::too_many_arguments)]
 fn reduced_hessians_by_order(
     arm: &Arm,
@@ -486,17 +533,16 @@ fn reduced_hessians_by_order(
     dur: &Durations,
     z: &DMatrix<f64>,
     mu: &DVector<f64>,
-    j: &DMatrix<f64>,
     delta: &[f64],
-    opts: &OptimumOptions,
+    h: f64,
+    tol: Tolerance,
 ) -> Result<[DMatrix<f64>; 2], IntegrationError> {
-    let h = hessian_step(dur);
     let k = z.ncols();
-    let g0 = j.transpose() * mu;
+    let g0 = jacobian_along(arm, e, dur, &z.column(0), 0.0, tol)?.transpose() * mu;
     let mut wz = [DMatrix::zeros(dur.len(), k), DMatrix::zeros(dur.len(), k)];
     for col in 0..k {
         let g_at = |s: f64| -> Result<DVector<f64>, IntegrationError> {
-            Ok(jacobian_along(arm, e, dur, &z.column(col), s * h, opts)?.transpose() * mu)
+            Ok(jacobian_along(arm, e, dur, &z.column(col), s * h, tol)?.transpose() * mu)
         };
         let one_sided = |s: f64| -> Result<DVector<f64>, IntegrationError> {
             Ok((-3.0 * &g0 + 4.0 * g_at(s)? - g_at(2.0 * s)?) / (2.0 * s * h))
@@ -542,6 +588,7 @@ mod tests {
         let v = |status, lam_min| Verdict {
             status,
             lam_min,
+            error: 0.0,
             direction: vec![1.0],
         };
         use SecondOrderStatus::{Inconclusive, NotAMinimum, StrictLocalMinimum};
