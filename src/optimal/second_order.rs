@@ -36,8 +36,8 @@ pub struct SecondOrder {
     /// where the null space is {0} or the test did not get that far.
     pub min_eigenvalue: Option<f64>,
     /// The error estimate of `min_eigenvalue`: its change when the difference step of the
-    /// reduced Hessian is doubled (the verdict is `inconclusive` where it is not larger
-    /// than this, see [`EIGEN_TOL`]); `None` with it.
+    /// reduced Hessian is doubled (the verdict is `inconclusive` where `|min_eigenvalue|`
+    /// is not larger, see [`EIGEN_TOL`]); `None` with it.
     pub min_eigenvalue_error: Option<f64>,
     /// Dimension of the null space of the constraint Jacobian (unknowns − 5 when the end
     /// conditions are regular); `None` where the test did not get that far.
@@ -317,7 +317,7 @@ pub fn second_order(
                 v.margin()
             ),
             _ => format!(
-                "the smallest eigenvalue of the reduced Hessian is 0 within round-off{}",
+                "the smallest eigenvalue of the reduced Hessian is 0 within round-off or its error{}",
                 v.margin()
             ),
         };
@@ -347,10 +347,11 @@ pub fn second_order(
             vs[0].lam_min, vs[1].lam_min
         ),
         SecondOrderStatus::NotAMinimum => format!(
-            "with {first} switching first at the double switching t = {tau:.6}, the reduced Hessian has a negative eigenvalue: shifting the switchings along its eigenvector lowers T"
+            "with {first} switching first at the double switching t = {tau:.6}, the reduced Hessian has a negative eigenvalue: shifting the switchings along its eigenvector lowers T{}",
+            v.margin()
         ),
         _ => format!(
-            "with {first} switching first at the double switching t = {tau:.6}, the smallest eigenvalue of the reduced Hessian is 0 within round-off{}",
+            "with {first} switching first at the double switching t = {tau:.6}, the smallest eigenvalue of the reduced Hessian is 0 within round-off or its error{}",
             v.margin()
         ),
     };
