@@ -324,8 +324,7 @@ pub fn second_order(
         return Ok(v.report(null_dimension, reason, None));
     };
     let delta = delta_gradient(&dur, pair);
-    let hrs = reduced_hessians_by_order(arm, e, &dur, &z, &mu, &delta, h, tol)?;
-    let hrs2 = reduced_hessians_by_order(arm, e, &dur, &z, &mu, &delta, 2.0 * h, tol)?;
+    let [hrs, hrs2] = reduced_hessians_by_order(arm, e, &dur, &z, &mu, &j, &delta, h, tol)?;
     let vs = [0, 1].map(|k| Verdict::of(&hrs[k], &hrs2[k], &z));
     let double = double.map(|d| DoubleSwitch {
         min_eigenvalues: Some([vs[0].lam_min, vs[1].lam_min]),
@@ -523,10 +522,12 @@ fn projected(z: &DMatrix<f64>, w: DMatrix<f64>) -> DMatrix<f64> {
     (&hr + hr.transpose()) * 0.5
 }
 
-/// [`reduced_hessian`] on either side of a double switching (`delta`: [`delta_gradient`]):
-/// [M1 first (`δ > 0`), M2 first]. The problem is C² on each side only, so each column's
-/// derivative is the one-sided second-order difference from that side, `(−3G(0) +
-/// 4G(±h) − G(±2h))/(±2h)` of `G(s) = J(d + s z)ᵀμ` (Jacobians at `tol`).
+/// [`reduced_hessian`] on either side of a double switching (`delta`: [`delta_gradient`]),
+/// by steps `h` and `2h`: `[step][order]`, order 0 M1 first (`δ > 0`), 1 M2 first. The
+/// problem is C² on each side only, so each column's derivative is the one-sided
+/// second-order difference from that side, `(−3G(0) + 4G(±k) − G(±2k))/(±2k)` of
+/// `G(s) = J(d + s z)ᵀμ` for `k = h, 2h` (each `G` integrated once, at `tol`); `j` is the
+/// Jacobian at `dur`.
 #[allow(clippy::too_many_arguments)]
 fn reduced_hessians_by_order(
     arm: &Arm,
@@ -534,32 +535,45 @@ fn reduced_hessians_by_order(
     dur: &Durations,
     z: &DMatrix<f64>,
     mu: &DVector<f64>,
+    j: &DMatrix<f64>,
     delta: &[f64],
     h: f64,
     tol: Tolerance,
-) -> Result<[DMatrix<f64>; 2], IntegrationError> {
+) -> Result<[[DMatrix<f64>; 2]; 2], IntegrationError> {
     let k = z.ncols();
-    let g0 = jacobian_along(arm, e, dur, &z.column(0), 0.0, tol)?.transpose() * mu;
-    let mut wz = [DMatrix::zeros(dur.len(), k), DMatrix::zeros(dur.len(), k)];
+    let g0 = j.transpose() * mu;
+    let steps = [h, 2.0 * h];
+    let zero = || DMatrix::zeros(dur.len(), k);
+    let mut wz = [[zero(), zero()], [zero(), zero()]];
     for col in 0..k {
         let g_at = |s: f64| -> Result<DVector<f64>, IntegrationError> {
-            Ok(jacobian_along(arm, e, dur, &z.column(col), s * h, tol)?.transpose() * mu)
+            Ok(jacobian_along(arm, e, dur, &z.column(col), s, tol)?.transpose() * mu)
         };
-        let one_sided = |s: f64| -> Result<DVector<f64>, IntegrationError> {
-            Ok((-3.0 * &g0 + 4.0 * g_at(s)? - g_at(2.0 * s)?) / (2.0 * s * h))
-        };
-        let (forward, backward) = (one_sided(1.0)?, one_sided(-1.0)?);
+        // G at ±h, ±2h, ±4h: the two steps share ±2h.
+        let mut g = Vec::with_capacity(6);
+        for side in [1.0, -1.0] {
+            for m in [1.0, 2.0, 4.0] {
+                g.push(g_at(side * m * h)?);
+            }
+        }
         // Along +z, δ grows where z·∇δ ≥ 0: the forward difference is then M1 first's.
         let dz: f64 = delta.iter().enumerate().map(|(i, a)| a * z[(i, col)]).sum();
-        let (m1_first, m2_first) = if dz >= 0.0 {
-            (forward, backward)
-        } else {
-            (backward, forward)
-        };
-        wz[0].set_column(col, &m1_first);
-        wz[1].set_column(col, &m2_first);
+        for (n, &hk) in steps.iter().enumerate() {
+            let one_sided = |side: usize| {
+                let s = if side == 0 { 1.0 } else { -1.0 };
+                (-3.0 * &g0 + 4.0 * &g[3 * side + n] - &g[3 * side + n + 1]) / (2.0 * s * hk)
+            };
+            let (forward, backward) = (one_sided(0), one_sided(1));
+            let (m1_first, m2_first) = if dz >= 0.0 {
+                (forward, backward)
+            } else {
+                (backward, forward)
+            };
+            wz[n][0].set_column(col, &m1_first);
+            wz[n][1].set_column(col, &m2_first);
+        }
     }
-    Ok(wz.map(|w| projected(z, w)))
+    Ok(wz.map(|w| w.map(|w| projected(z, w))))
 }
 
 #[cfg(test)]
