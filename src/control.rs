@@ -293,6 +293,23 @@ impl Structure {
     pub fn has_singular_arc(&self) -> bool {
         self.drives.iter().flatten().any(|p| *p == Piece::Singular)
     }
+    /// The structure of the mirrored control `M → −M`: every bang arc's sign flipped.
+    ///
+    /// ```
+    /// use regionmap::control::{Piece::*, Structure};
+    /// let s = Structure { drives: [vec![Plus, Singular, Minus], vec![Minus, Plus]] };
+    /// assert_eq!(s.mirrored().key(), "-s+;+-");
+    /// ```
+    pub fn mirrored(&self) -> Self {
+        let flip = |p: &Piece| match p {
+            Piece::Plus => Piece::Minus,
+            Piece::Minus => Piece::Plus,
+            Piece::Singular => Piece::Singular,
+        };
+        Self {
+            drives: self.drives.clone().map(|v| v.iter().map(flip).collect()),
+        }
+    }
     /// `+−;+−+`-style key (ASCII; `s` for a singular arc), as written in CSV files.
     pub fn key(&self) -> String {
         let one = |v: &[Piece]| -> String {

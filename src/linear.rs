@@ -124,7 +124,7 @@ pub fn exact(arm: &Arm, d: [f64; 2], mode: Mode) -> bool {
 }
 
 /// The time-optimal solution at `l = 0` for these endpoints: the mode of the region
-/// (with `β = 0`; both β take the same T here) and its times.
+/// (its first, `β = α`; both β take the same T here) and its times.
 ///
 /// ```
 /// use regionmap::{linear, model::{Arm, Endpoints}};

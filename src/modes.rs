@@ -209,14 +209,26 @@ pub enum Region {
 
 impl Region {
     /// The modes this region calls for, both β: Φ1 → (3.1)(1), Φ2 → (3.1)(2); on Φ0 the
-    /// three-switch modes of kind (1) degenerate to the one-switch control.
+    /// three-switch modes of kind (1) degenerate to the one-switch control. β = α comes
+    /// first, so that the mirrored region lists the mirrored modes in the same order
+    /// ([`Mode::mirrored`]) and mirrored targets win ties alike.
+    ///
+    /// ```
+    /// use regionmap::modes::Region;
+    /// let r = Region::Phi2 { alpha: 1 };
+    /// let mirrored: Vec<_> = r.modes().iter().map(|m| m.mirrored()).collect();
+    /// assert_eq!(r.mirrored().modes(), mirrored);
+    /// ```
     pub fn modes(&self) -> Vec<Mode> {
         let (kind, alpha) = match *self {
             Region::Start => return vec![],
             Region::Phi0 { alpha, .. } | Region::Phi1 { alpha } => (OneSwitch::M1, alpha),
             Region::Phi2 { alpha } => (OneSwitch::M2, alpha),
         };
-        vec![Mode::new(kind, alpha, 0), Mode::new(kind, alpha, 1)]
+        vec![
+            Mode::new(kind, alpha, alpha),
+            Mode::new(kind, alpha, 1 - alpha),
+        ]
     }
 
     /// The kind of three-switch mode the region calls for.

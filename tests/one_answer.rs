@@ -3,6 +3,7 @@
 
 mod common;
 
+use std::f64::consts::TAU;
 use std::process::Command;
 
 use common::Rng;
@@ -291,13 +292,19 @@ fn an_odd_grid_has_the_start_at_its_centre_and_nowhere_else() {
 fn the_sweep_is_centrally_symmetric_about_the_start() {
     // (φ, M) → (−φ, −M) maps solutions to solutions; with φ1⁰ = φ2⁰ it is the central
     // symmetry about the start (NOTES), and the lattice and its tree are symmetric too.
-    for (l, start) in [(0.5, [0.0, 0.0]), (0.3, [0.7, 0.7])] {
+    // From the origin the mirror is exact in binary64, and so is the answer: every mode
+    // tried, in the same place, with the same times or the same failure.
+    for (l, start, grid, extent) in [
+        (0.5, [0.0, 0.0], 15, 5.0),
+        (0.6, [0.0, 0.0], 31, TAU),
+        (0.3, [0.7, 0.7], 15, 5.0),
+    ] {
         let arm = Arm::paper().with_l(l).unwrap();
         let problem = Problem::builder()
             .arm(arm)
             .start(start)
-            .grid(15)
-            .extent(5.0)
+            .grid(grid)
+            .extent(extent)
             .build()
             .unwrap();
         let ms = problem.sweep(&Silent).unwrap();
@@ -314,6 +321,9 @@ fn the_sweep_is_centrally_symmetric_about_the_start() {
             }
             assert_eq!(p.region.map(|r| r.mirrored()), q.region, "{:?}", p.phi);
             let (a, b) = (p.answer.as_ref().unwrap(), q.answer.as_ref().unwrap());
+            if start == [0.0, 0.0] && p.region != Some(Region::Start) {
+                assert_mirrored_answers(a, b, l, p.phi);
+            }
             match (a.best(), b.best()) {
                 (Some(sa), Some(sb)) => {
                     assert!(
@@ -329,4 +339,74 @@ fn the_sweep_is_centrally_symmetric_about_the_start() {
             }
         }
     }
+}
+
+/// `b` is the mirror image of `a` bit for bit: each candidate of `b` is `a`'s of the
+/// mirrored mode, with the same times and residual, or the same failure; the same best.
+fn assert_mirrored_answers(
+    a: &regionmap::three_switch::Answer,
+    b: &regionmap::three_switch::Answer,
+    l: f64,
+    phi: [f64; 2],
+) {
+    assert_eq!(a.best, b.best, "l {l} {phi:?}: best");
+    assert_eq!(a.status(), b.status(), "l {l} {phi:?}: status");
+    assert_eq!(a.candidates.len(), b.candidates.len(), "l {l} {phi:?}");
+    for (ca, cb) in a.candidates.iter().zip(&b.candidates) {
+        assert_eq!(
+            ca.mode.mirrored(),
+            cb.mode,
+            "l {l} {phi:?}: order of the modes"
+        );
+        match (&ca.outcome, &cb.outcome) {
+            (Ok(sa), Ok(sb)) => {
+                assert_eq!(sa.times, sb.times, "l {l} {phi:?}: {}", ca.mode);
+                assert_eq!(sa.residual, sb.residual, "l {l} {phi:?}: {}", ca.mode);
+            }
+            (Err(fa), Err(fb)) => assert_eq!(fa, fb, "l {l} {phi:?}: {}", ca.mode),
+            _ => panic!("l {l} {phi:?}: {} solved on one side only", ca.mode),
+        }
+    }
+}
+
+/// The optimal sweep from the origin is its own mirror image, column by column of its
+/// CSV: at `l = 0.6` near the mass matrix's bound the searches of mirrored targets once
+/// parted (a certified 3.153574 at (−2π, −3.770), an uncertified 2.865147 at its mirror),
+/// because the order of neighbours and of the modes, and a few finite differences, were
+/// not mirrored.
+#[test]
+fn the_optimal_sweep_is_its_own_mirror_image() {
+    let arm = Arm::paper().with_l(0.6).unwrap();
+    let problem = Problem::builder().arm(arm).grid(31).build().unwrap();
+    let ms = problem.sweep_optimal(&Silent).unwrap();
+    let csv = String::from_utf8(io::csv::grid_csv(&ms.sweep, None)).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let rows: Vec<Vec<&str>> = lines.map(|r| r.split(',').collect()).collect();
+    let n = rows.len();
+    assert_eq!(n, 961);
+    let flip_signs = |s: &str| s.replace('+', "p").replace('-', "+").replace('p', "-");
+    let mut optima = 0;
+    for k in 0..n {
+        let (p, q) = (&rows[k], &rows[n - 1 - k]);
+        for (c, name) in header.iter().enumerate() {
+            let mirrored = match *name {
+                "phi1_T" | "phi2_T" => {
+                    let (x, y) = (p[c].parse::<f64>().unwrap(), q[c].parse::<f64>().unwrap());
+                    assert_eq!(x, -y, "row {k}: {name}");
+                    continue;
+                }
+                "region" => p[c].parse::<Region>().unwrap().mirrored().to_string(),
+                "alpha" | "beta" if !p[c].is_empty() => {
+                    (1 - p[c].parse::<u8>().unwrap()).to_string()
+                }
+                "T_opt_structure" => flip_signs(p[c]),
+                _ => p[c].to_string(),
+            };
+            assert_eq!(mirrored, q[c], "row {k} ({}, {}): {name}", p[0], p[1]);
+        }
+        optima += usize::from(!p[header.iter().position(|h| *h == "T_opt").unwrap()].is_empty());
+    }
+    // Not vacuous: most targets have an optimum to compare.
+    assert!(optima > 9 * n / 10, "{optima} optima");
 }

@@ -187,19 +187,25 @@ fn the_optimum_never_exceeds_the_three_switch_time_and_is_section_2_at_l0() {
 
 #[test]
 fn mirrored_targets_have_the_same_optimum() {
+    // From the origin the mirror is exact in binary64, and so is the search: the same T,
+    // switchings and certificate bit for bit, the first signs opposite.
     let arm = Arm::paper().with_l(0.5).unwrap();
-    for target in [[1.0, 2.0], [2.5, -1.0], [-3.0, 4.0]] {
+    for target in [[1.0, 2.0], [2.5, -1.0], [-3.0, 4.0], [1.0, -3.0]] {
         let e = Endpoints::from_origin(target);
         let (u, _) = best_relay(&arm, &e);
         let (v, _) = best_relay(&arm, &e.mirrored());
         let a = optimal::optimize(&arm, &e, &u, &Default::default()).unwrap();
         let b = optimal::optimize(&arm, &e.mirrored(), &v, &Default::default()).unwrap();
-        assert!(
-            (a.t_final - b.t_final).abs() < 1e-8,
-            "{target:?}: {} vs {}",
-            a.t_final,
-            b.t_final
-        );
+        assert_eq!(a.t_final, b.t_final, "{target:?}");
+        for d in 0..2 {
+            assert_eq!(a.control.switches(d), b.control.switches(d), "{target:?}");
+        }
+        let (sa, sb) = (a.control.first_sign(), b.control.first_sign());
+        assert_eq!([sa[0], sa[1]], [-sb[0], -sb[1]], "{target:?}");
+        assert_eq!(a.residual, b.residual, "{target:?}");
+        assert_eq!(a.certificate.max_violation, b.certificate.max_violation);
+        assert_eq!(a.second_order.min_eigenvalue, b.second_order.min_eigenvalue);
+        assert_eq!(a.singular.is_some(), b.singular.is_some(), "{target:?}");
     }
 }
 

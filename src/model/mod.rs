@@ -448,6 +448,26 @@ impl Endpoints {
         (0..4).fold(0.0f64, |m, i| m.max((x[i] - xf[i]).abs()))
     }
 
+    /// `1` or `−1`, the sign of the displacement's first nonzero component (`1` at the
+    /// start); [`Self::mirrored`] flips it. Residuals odd under the mirror (the end
+    /// state's) multiplied by it are bitwise the same for mirrored endpoints, so that the
+    /// linear algebra on them, not equivariant under sign flips of some rows, gives
+    /// mirrored targets the same steps.
+    ///
+    /// ```
+    /// use regionmap::model::Endpoints;
+    /// let e = Endpoints::from_origin([0.0, -2.0]);
+    /// assert_eq!((e.orientation(), e.mirrored().orientation()), (-1.0, 1.0));
+    /// ```
+    pub fn orientation(&self) -> f64 {
+        let d = self.displacement();
+        if d[0] > 0.0 || (d[0] == 0.0 && d[1] >= 0.0) {
+            1.0
+        } else {
+            -1.0
+        }
+    }
+
     /// The mirror image `(φ, M) → (−φ, −M)`: start `−φ⁰`, target `−φᵀ`. Mode `(α, β)`
     /// here is mode `(1−α, 1−β)` there, with the same times. When `φ1⁰ = φ2⁰` this is the
     /// central symmetry about the start (the dynamics see only `φ1 − φ2`).

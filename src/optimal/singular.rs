@@ -93,10 +93,12 @@ pub(super) fn singular_torque(arm: &Arm, z: &[f64; 8], m: [f64; 2], d: usize) ->
     })
 }
 
-/// `(−A/B, B)` of `g(M_d) = A + B·M_d`, from `g(0)` and `g(1)`.
+/// `(−A/B, B)` of `g(M_d) = A + B·M_d`, from `g(1)` and `g(−1)`: an odd `g` (the mirrored
+/// state, `g(−z; M) = −g(z; −M)`) gives exactly `−A` and the same `B`, so mirrored
+/// targets get mirrored singular torques.
 pub(super) fn affine_root(g: impl Fn(f64) -> f64) -> (f64, f64) {
-    let a = g(0.0);
-    let b = g(1.0) - a;
+    let (gp, gm) = (g(1.0), g(-1.0));
+    let (a, b) = (0.5 * (gp + gm), 0.5 * (gp - gm));
     (-a / b, b)
 }
 
@@ -944,25 +946,49 @@ pub fn continued_singular(
     solve_shape(arm, e, &shape, p, opts, SLOW_STEPS)
 }
 
+/// The shooting unknowns `(λ(0), times)` with `λ(0)`, odd under the central symmetry,
+/// times `o`: with `o` = [`Endpoints::orientation`], mirrored targets see the same
+/// numbers (an involution).
+fn oriented_unknowns(mut p: Vec<f64>, o: f64) -> Vec<f64> {
+    p[..4].iter_mut().for_each(|x| *x *= o);
+    p
+}
+
+/// The shooting residual (end state, `H − 1`, values of σ) with its entries odd under the
+/// central symmetry, all but `H − 1` (index 4), times `o`, as [`oriented_unknowns`].
+fn oriented_residual(mut r: Vec<f64>, o: f64) -> Vec<f64> {
+    for (i, x) in r.iter_mut().enumerate() {
+        if i != 4 {
+            *x *= o;
+        }
+    }
+    r
+}
+
 /// Newton on the shooting residual of `shape` from the unknowns `p`, then the check;
-/// `None` after `slow_steps` slow steps in a row ([`SLOW_STEPS`]).
+/// `None` after `slow_steps` slow steps in a row ([`SLOW_STEPS`]). Newton works on the
+/// [`oriented_unknowns`] and [`oriented_residual`], so that its differences and steps
+/// are the same for mirrored targets.
 fn solve_shape(
     arm: &Arm,
     e: &Endpoints,
     shape: &Shape,
-    mut p: Vec<f64>,
+    p: Vec<f64>,
     opts: &OptimumOptions,
     slow_steps: usize,
 ) -> Option<SingularSolution> {
     let tol = opts.tol;
     let aim = 1e-2 * opts.residual_tol;
     let n = shape.n();
+    let o = e.orientation();
     let eval = |p: &[f64]| -> Option<Vec<f64>> {
         if !shape.ordered(p) {
             return None;
         }
-        shoot(arm, e, shape, p, tol, 0.0).map(|s| s.residual)
+        let pass = shoot(arm, e, shape, &oriented_unknowns(p.to_vec(), o), tol, 0.0)?;
+        Some(oriented_residual(pass.residual, o))
     };
+    let mut p = oriented_unknowns(p, o);
     let mut r = eval(&p)?;
     let mut iterations = 0;
     let mut cond = f64::NAN;
@@ -1014,6 +1040,7 @@ fn solve_shape(
     if max_abs(&r) > aim {
         return None;
     }
+    let p = oriented_unknowns(p, o);
     check(arm, e, shape, &p, opts, iterations, cond, max_abs(&r[4..]))
 }
 

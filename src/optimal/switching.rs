@@ -80,7 +80,9 @@ impl Durations {
     }
 }
 
-/// Constraint values `c` (5) and Jacobian `J` (5 × n) at `dur`.
+/// Constraint values `c` (5) and Jacobian `J` (5 × n) at `dur`: the end state's miss
+/// times [`Endpoints::orientation`] (mirrored targets give the same `c` and `J`), and
+/// `T₁ − T₂`, the drives' total durations.
 pub(crate) fn constraints(
     arm: &Arm,
     e: &Endpoints,
@@ -93,8 +95,9 @@ pub(crate) fn constraints(
     let n0 = dur.d[0].len();
     let n = dur.len();
     let mut c = DVector::zeros(5);
+    let o = e.orientation();
     for i in 0..4 {
-        c[i] = s.x_final[i] - xf[i];
+        c[i] = o * (s.x_final[i] - xf[i]);
     }
     c[4] = dur.d[0].iter().sum::<f64>() - dur.d[1].iter().sum::<f64>();
     let mut j = DMatrix::zeros(5, n);
@@ -111,7 +114,7 @@ pub(crate) fn constraints(
                 }
             }
             for r in 0..4 {
-                j[(r, offset + k)] = acc[r];
+                j[(r, offset + k)] = o * acc[r];
             }
             j[(4, offset + k)] = if drive == 0 { 1.0 } else { -1.0 };
         }

@@ -65,7 +65,7 @@ pub const CLASS_COLOURS: [RGBColor; 12] = [
 /// Colour of cells without a value.
 const NO_VALUE: RGBColor = RGBColor(150, 150, 150);
 
-/// Colour of the structures beyond the legend's first eleven.
+/// Colour of the structures beyond the legend's (see [`Heatmap::structures`]).
 const OTHER: RGBColor = RGBColor(228, 228, 228);
 
 /// `1 point`, `12 points`.
@@ -255,8 +255,8 @@ impl<'a> Heatmap<'a> {
     /// The map of optimal structures of an analysed grid: each cell coloured by the
     /// switching structure of its optimum (sign sequence of each drive, `s` a singular
     /// arc), the legend listing the structures present, largest areas first (beyond
-    /// eleven, the rest share one colour); optima with a singular arc dotted, those not
-    /// certified crossed out.
+    /// eleven, or ten where the eleventh's mirror image would be left out, the rest share
+    /// one colour); optima with a singular arc dotted, those not certified crossed out.
     pub fn structures(ms: &'a MapSweep) -> Self {
         let structure = |p: &GridPoint| -> Option<Structure> {
             if p.t_three_switch() == Some(0.0) {
@@ -270,13 +270,24 @@ impl<'a> Heatmap<'a> {
             *counts.entry(s).or_default() += 1;
         }
         let mut order: Vec<(&Structure, usize)> = counts.into_iter().collect();
-        // Largest first; ties by the structure's order, so the result is deterministic.
-        order.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(b.0)));
-        let shown = if order.len() > CLASS_COLOURS.len() {
+        // Largest first; ties by the structure's order, a mirror pair's (the smaller of
+        // the two) first, so that a pair of equal areas is listed together.
+        let pair = |s: &Structure| s.clone().min(s.mirrored());
+        order.sort_by(|a, b| {
+            b.1.cmp(&a.1)
+                .then_with(|| pair(a.0).cmp(&pair(b.0)))
+                .then(a.0.cmp(b.0))
+        });
+        let mut shown = if order.len() > CLASS_COLOURS.len() {
             CLASS_COLOURS.len() - 1
         } else {
             order.len()
         };
+        // A mirror pair is shown whole or not at all (on a map from the origin, which is
+        // its own mirror image, both halves look alike).
+        if shown < order.len() && *order[shown].0 == order[shown - 1].0.mirrored() {
+            shown -= 1;
+        }
         let colour = |k: usize| if k < shown { CLASS_COLOURS[k] } else { OTHER };
         let index = |s: &Structure| {
             order

@@ -29,6 +29,16 @@ impl Node {
     pub fn ring(self) -> i64 {
         self.a.abs().max(self.b.abs())
     }
+
+    /// `1` or `−1`, the sign of the first nonzero offset (`1` at the start): the central
+    /// symmetry `(a, b) → (−a, −b)` flips it (as [`crate::model::Endpoints::orientation`]).
+    pub fn orientation(self) -> i64 {
+        if self.a > 0 || (self.a == 0 && self.b >= 0) {
+            1
+        } else {
+            -1
+        }
+    }
 }
 
 /// The steps to the eight neighbours.
@@ -152,14 +162,26 @@ impl Lattice {
     }
 
     /// The eight neighbours of `node` (edge neighbours first), inside the grid when
-    /// `node` is.
+    /// `node` is; in an order the central symmetry maps to the mirrored node's (the steps
+    /// negated where [`Node::orientation`] is −1), so that mirrored targets meet their
+    /// neighbours, and win ties, alike.
+    ///
+    /// ```
+    /// use regionmap::sweep::lattice::{Lattice, Node};
+    /// let lat = Lattice { n: 31, extent: 6.0, start: [0.0, 0.0] };
+    /// let n = Node { a: 4, b: -6 };
+    /// let m = Node { a: -4, b: 6 };
+    /// let mirrored: Vec<Node> = lat.neighbours(n).map(|c| Node { a: -c.a, b: -c.b }).collect();
+    /// assert_eq!(lat.neighbours(m).collect::<Vec<_>>(), mirrored);
+    /// ```
     pub fn neighbours(&self, node: Node) -> impl Iterator<Item = Node> + '_ {
         let inside = self.contains(node);
+        let o = node.orientation();
         STEPS
             .iter()
             .map(move |&(da, db)| Node {
-                a: node.a + da,
-                b: node.b + db,
+                a: node.a + o * da,
+                b: node.b + o * db,
             })
             .filter(move |&c| !inside || self.contains(c))
     }

@@ -136,7 +136,8 @@ fn solve_target_within(
 
 /// The six modes other than the region's, in the order they are tried (and win ties):
 /// the other kind with the region's α, then with the other α, then the region's kind with
-/// the other α; β = 0 before β = 1.
+/// the other α; β = the region's α first, as in [`Region::modes`] (the mirrored region's
+/// list is the mirrored list).
 pub fn other_modes(region: Region) -> Vec<Mode> {
     let Some(kind) = region.kind() else {
         return Vec::new();
@@ -148,12 +149,12 @@ pub fn other_modes(region: Region) -> Vec<Mode> {
         (kind, 1 - alpha),
     ]
     .into_iter()
-    .flat_map(|(k, a)| [Mode::new(k, a, 0), Mode::new(k, a, 1)])
+    .flat_map(|(k, a)| [Mode::new(k, a, alpha), Mode::new(k, a, 1 - alpha)])
     .collect()
 }
 
 /// The modes a sheet chain carries toward Φ0 (see [`crate::sweep::sheet`]): the other
-/// kind with the region's α, β = 0 then 1.
+/// kind with the region's α, β = α first.
 pub fn sheet_modes(region: Region) -> Vec<Mode> {
     other_modes(region).into_iter().take(2).collect()
 }
