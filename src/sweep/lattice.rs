@@ -243,7 +243,15 @@ impl Lattice {
     }
 
     /// The lattice nodes around a target that is not one: the corners of its cell (those
-    /// less than one step away on both axes), in a fixed order; not filtered by the grid.
+    /// less than one step away on both axes), in a fixed order that the central symmetry
+    /// maps to the mirrored target's (as [`Self::neighbours`]); not filtered by the grid.
+    ///
+    /// ```
+    /// use regionmap::sweep::lattice::{Lattice, Node};
+    /// let lat = Lattice { n: 31, extent: 6.0, start: [0.0, 0.0] };
+    /// let mirrored: Vec<Node> = lat.cell([1.1, -2.5]).iter().map(|c| Node { a: -c.a, b: -c.b }).collect();
+    /// assert_eq!(lat.cell([-1.1, 2.5]), mirrored);
+    /// ```
     pub fn cell(&self, target: [f64; 2]) -> Vec<Node> {
         let Some(u) = self.scaled(target) else {
             return Vec::new();
@@ -254,6 +262,9 @@ impl Lattice {
             for b in self.near(u[1]).filter(inside(u[1])) {
                 out.push(Node { a, b });
             }
+        }
+        if !(u[0] > 0.0 || (u[0] == 0.0 && u[1] >= 0.0)) {
+            out.reverse();
         }
         out
     }
