@@ -263,7 +263,8 @@ impl Lattice {
                 out.push(Node { a, b });
             }
         }
-        if !(u[0] > 0.0 || (u[0] == 0.0 && u[1] >= 0.0)) {
+        let start = self.start;
+        if (crate::model::Endpoints { start, target }).orientation() < 0.0 {
             out.reverse();
         }
         out
