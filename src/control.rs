@@ -101,6 +101,20 @@ impl Relay {
         })
     }
 
+    /// The mirrored control `M → −M`: every drive's first sign flipped, the same times.
+    ///
+    /// ```
+    /// use regionmap::control::Relay;
+    /// let u = Relay::new([2.0, 1.0], [1, -1], [vec![1.0], vec![0.5]], 2.0).unwrap();
+    /// assert_eq!(u.mirrored().torque(0.7), [-2.0, -1.0]);
+    /// ```
+    pub fn mirrored(&self) -> Self {
+        Self {
+            first_sign: self.first_sign.map(|s| -s),
+            ..self.clone()
+        }
+    }
+
     /// Torque limits `(M1⁰, M2⁰)`.
     pub fn limits(&self) -> [f64; 2] {
         self.limits

@@ -49,6 +49,10 @@ pub struct Options {
     /// Switchings the optimum search may go on to on an order-2 arc
     /// ([`OptimumOptions::chatter_switches`], `--chatter-switchings`; default 80, 0: off).
     pub chatter_switches: usize,
+    /// Whether a map from the start (0, 0) solves half its grid and mirrors the other
+    /// half ([`SweepOptions::mirror`]; default true): the same answers bit for bit, in
+    /// about half the time. False solves every node (the tests of the symmetry do).
+    pub mirror: bool,
 }
 
 impl Default for Options {
@@ -60,6 +64,7 @@ impl Default for Options {
             extent: 2.0 * std::f64::consts::PI,
             starts: Starts::Faster,
             chatter_switches: crate::optimal::CHATTER_SWITCHES,
+            mirror: true,
         }
     }
 }
@@ -215,6 +220,21 @@ impl ProblemBuilder {
     /// ```
     pub fn chatter_switches(mut self, n: usize) -> Self {
         self.options.chatter_switches = n;
+        self
+    }
+
+    /// Sets whether a map from the start (0, 0) mirrors half its grid ([`Options::mirror`];
+    /// default true).
+    ///
+    /// ```
+    /// use regionmap::pipeline::{Problem, Silent};
+    /// let b = Problem::builder().grid(9).extent(2.0);
+    /// let (half, all) = (b.clone().build().unwrap(), b.mirror(false).build().unwrap());
+    /// let (h, a) = (half.sweep(&Silent).unwrap(), all.sweep(&Silent).unwrap());
+    /// assert_eq!(format!("{:?}", h.sweep.points), format!("{:?}", a.sweep.points));
+    /// ```
+    pub fn mirror(mut self, mirror: bool) -> Self {
+        self.options.mirror = mirror;
         self
     }
 
@@ -473,6 +493,7 @@ impl Problem {
         SweepOptions {
             grid: self.options.grid,
             solver: self.solver_options(),
+            mirror: self.options.mirror,
             ..SweepOptions::default()
         }
     }

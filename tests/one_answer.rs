@@ -300,11 +300,13 @@ fn the_sweep_is_centrally_symmetric_about_the_start() {
         (0.3, [0.7, 0.7], 15, 5.0),
     ] {
         let arm = Arm::paper().with_l(l).unwrap();
+        // Every node solved (not half of them mirrored, which would make this a tautology).
         let problem = Problem::builder()
             .arm(arm)
             .start(start)
             .grid(grid)
             .extent(extent)
+            .mirror(false)
             .build()
             .unwrap();
         let ms = problem.sweep(&Silent).unwrap();
@@ -377,7 +379,13 @@ fn assert_mirrored_answers(
 #[test]
 fn the_optimal_sweep_is_its_own_mirror_image() {
     let arm = Arm::paper().with_l(0.6).unwrap();
-    let problem = Problem::builder().arm(arm).grid(31).build().unwrap();
+    // Every node solved and analysed (not half of them mirrored).
+    let problem = Problem::builder()
+        .arm(arm)
+        .grid(31)
+        .mirror(false)
+        .build()
+        .unwrap();
     let ms = problem.sweep_optimal(&Silent).unwrap();
     let csv = String::from_utf8(io::csv::grid_csv(&ms.sweep, None)).unwrap();
     let mut lines = csv.lines();
@@ -409,4 +417,43 @@ fn the_optimal_sweep_is_its_own_mirror_image() {
     }
     // Not vacuous: most targets have an optimum to compare.
     assert!(optima > 9 * n / 10, "{optima} optima");
+}
+
+#[test]
+fn mirroring_half_the_grid_changes_nothing() {
+    // From the origin a map solves the nodes of orientation 1 and mirrors the others
+    // (`Options::mirror`). Against every node solved and analysed: the same points, tree
+    // values and sheet offers, compared by their `Debug` text (every field, the sign of
+    // a zero and the notes' numbers included). l = 0.5 and 0.2 have singular arcs and
+    // order-2 bunches (notes with torques), l = 0.6 failures and unsolved targets.
+    for (l, grid) in [(0.5, 31), (0.2, 31), (0.6, 15)] {
+        let arm = Arm::paper().with_l(l).unwrap();
+        let sweep = |mirror: bool| {
+            let p = Problem::builder()
+                .arm(arm)
+                .grid(grid)
+                .mirror(mirror)
+                .build()
+                .unwrap();
+            p.sweep_optimal(&Silent).unwrap().sweep
+        };
+        let (half, all) = (sweep(true), sweep(false));
+        assert!(half.mirrored && !all.mirrored, "l {l}");
+        for (k, (h, a)) in half.points.iter().zip(&all.points).enumerate() {
+            assert_eq!(format!("{h:?}"), format!("{a:?}"), "l {l}, point {k}");
+        }
+        assert_eq!(
+            format!("{:?}", half.tree_values),
+            format!("{:?}", all.tree_values)
+        );
+        assert_eq!(half.from_sheets, all.from_sheets, "l {l}");
+        // Not vacuous: notes that write torques, on both sides of the mirror.
+        let notes = half
+            .points
+            .iter()
+            .filter_map(|p| p.optimal.as_ref()?.optimum.as_ref().ok()?.note.as_ref())
+            .filter(|n| n.contains("torque"))
+            .count();
+        assert!(l == 0.6 || notes >= 10, "l {l}: {notes} notes with torques");
+    }
 }

@@ -305,6 +305,7 @@ pub fn problem_with(
             StartsArg::All => crate::optimal::Starts::All,
         },
         chatter_switches: search.chatter_switchings,
+        ..Options::default()
     };
     let builder = Problem::builder().start(m.from).options(options);
     let builder = match &m.params {

@@ -58,6 +58,17 @@ pub struct Bunch {
 }
 
 impl Bunch {
+    /// The bunch of the mirrored relay `M → −M` (from the start (0, 0)): the torques'
+    /// ranges negated, the Kelley coefficients (`σ` and `M` both flip) the same.
+    pub fn mirrored(&self) -> Self {
+        let neg = |r: [f64; 2]| [-r[1], -r[0]];
+        Self {
+            order_one_torque_range: neg(self.order_one_torque_range),
+            torque_range: neg(self.torque_range),
+            ..self.clone()
+        }
+    }
+
     /// The rule of `order` 2.
     fn is_order_two(&self) -> bool {
         let limit = self.limit;

@@ -64,6 +64,30 @@ pub struct Certificate {
     pub samples: Vec<CostateSample>,
 }
 
+impl CostateSample {
+    /// The sample of the mirrored relay at the mirrored target: `σ` and the torques
+    /// negated, `H` the same.
+    pub fn mirrored(&self) -> Self {
+        Self {
+            sigma: self.sigma.map(|v| -v),
+            m: self.m.map(|v| -v),
+            ..*self
+        }
+    }
+}
+
+impl Certificate {
+    /// The certificate of the mirrored relay at the mirrored target (from the start
+    /// (0, 0)): `λ` and `σ` negated, every measure of the verdict the same.
+    pub fn mirrored(&self) -> Self {
+        Self {
+            lambda0: self.lambda0.map(|v| -v),
+            samples: self.samples.iter().map(CostateSample::mirrored).collect(),
+            ..self.clone()
+        }
+    }
+}
+
 /// The control without switches at 0 or T and without coincident pairs (within
 /// `1e-9·T`: arcs that short are round-off of a degenerate solution).
 pub fn normalized(u: &Relay) -> Relay {

@@ -56,6 +56,21 @@ pub struct Analysis {
 pub const CARRIED: usize = 3;
 
 impl Analysis {
+    /// The analysis at the mirrored target `(φ, M) → (−φ, −M)` from the start (0, 0), as
+    /// the sweep computes it there (bit for bit: the mirror is exact in binary64).
+    pub fn mirrored(&self) -> Self {
+        Self {
+            pmp: self.pmp.mirrored(),
+            optimum: self
+                .optimum
+                .as_ref()
+                .map(Optimum::mirrored)
+                .map_err(Clone::clone),
+            extremals_found: self.extremals_found,
+            others: self.others.iter().map(Relay::mirrored).collect(),
+        }
+    }
+
     /// `T_three_switch / T_opt − 1`, when the optimum was found.
     pub fn gap(&self, t_three_switch: f64) -> Option<f64> {
         self.optimum

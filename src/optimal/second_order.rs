@@ -63,6 +63,31 @@ pub struct DoubleSwitch {
 }
 
 impl SecondOrder {
+    /// The verdict at the mirrored target (from the start (0, 0)): the same, but for the
+    /// sign of a switching function's slope the reason writes (`σ → −σ`).
+    ///
+    /// ```
+    /// use regionmap::{optimal::SecondOrder, status::SecondOrderStatus};
+    /// let v = SecondOrder::bare(SecondOrderStatus::Inconclusive, "σ2' = -7.18e-5 (relative) at t = 1");
+    /// assert_eq!(v.mirrored().reason, "σ2' = 7.18e-5 (relative) at t = 1");
+    /// assert_eq!(v.mirrored().mirrored(), v);
+    /// ```
+    pub fn mirrored(&self) -> Self {
+        let flip = |text: &str| -> Option<String> {
+            let (head, rest) = text.split_once("' = ")?;
+            let (number, tail) = rest.split_once(" (relative)")?;
+            let number = match number.strip_prefix('-') {
+                Some(n) => n.to_string(),
+                None => format!("-{number}"),
+            };
+            Some(format!("{head}' = {number} (relative){tail}"))
+        };
+        Self {
+            reason: flip(&self.reason).unwrap_or_else(|| self.reason.clone()),
+            ..self.clone()
+        }
+    }
+
     /// A verdict without numbers.
     pub fn bare(status: SecondOrderStatus, reason: impl Into<String>) -> Self {
         Self {

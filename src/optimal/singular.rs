@@ -140,7 +140,43 @@ pub struct SingularControl {
     pub lambda0: [f64; 4],
 }
 
+impl SingularArc {
+    /// The arc of the mirrored control: the signs of the bang arcs and the torques
+    /// negated, the Kelley coefficient (`σ` and `M` both flip) the same.
+    pub fn mirrored(&self) -> Self {
+        Self {
+            sign_before: -self.sign_before,
+            sign_after: -self.sign_after,
+            torque_range: [-self.torque_range[1], -self.torque_range[0]],
+            ..self.clone()
+        }
+    }
+
+    /// How the optimum's note writes its torques, here and on the mirrored arc.
+    pub(crate) fn torque_texts(&self) -> [String; 2] {
+        let text = |r: [f64; 2]| format!("(torque {:.4} … {:.4})", r[0], r[1]);
+        [text(self.torque_range), text(self.mirrored().torque_range)]
+    }
+
+    /// How the certificate's reason writes its torques, here and on the mirrored arc.
+    fn singular_range_texts(&self) -> [String; 2] {
+        let text = |r: [f64; 2]| format!("]: [{:.4}, {:.4}]", r[0], r[1]);
+        [text(self.torque_range), text(self.mirrored().torque_range)]
+    }
+}
+
 impl SingularControl {
+    /// The mirrored control `M → −M` at the mirrored target: the first signs and `λ(0)`
+    /// negated, the same times.
+    pub fn mirrored(&self) -> Self {
+        Self {
+            first_sign: self.first_sign.map(|s| -s),
+            arc: self.arc.mirrored(),
+            lambda0: self.lambda0.map(|v| -v),
+            ..self.clone()
+        }
+    }
+
     /// The switching structure: each drive's bang signs, and `s` where the arc is.
     pub fn structure(&self) -> Structure {
         let d = self.arc.drive - 1;
@@ -518,6 +554,18 @@ fn simulate(
 }
 
 impl SingularSolution {
+    /// The singular extremal at the mirrored target (from the start (0, 0)).
+    pub fn mirrored(&self) -> Self {
+        let mut certificate = self.certificate.mirrored();
+        let [from, to] = self.control.arc.singular_range_texts();
+        certificate.reason = certificate.reason.map(|r| r.replace(&from, &to));
+        Self {
+            control: self.control.mirrored(),
+            certificate,
+            ..self.clone()
+        }
+    }
+
     /// The time histories of the singular extremal (rotated frame of (1.6)): rows at
     /// `0, dt, 2dt, …`, at every switching instant, at the arc's entry and exit and at T;
     /// on the arc the torque is the singular feedback `−A/B` at that instant, elsewhere

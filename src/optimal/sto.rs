@@ -88,6 +88,30 @@ pub struct Optimum {
 }
 
 impl Optimum {
+    /// The optimum at the mirrored target `(φ, M) → (−φ, −M)` from the start (0, 0): the
+    /// mirrored relay and singular extremal, the same times and verdicts (the note's
+    /// torques negated).
+    pub fn mirrored(&self) -> Self {
+        let mut note = self.note.clone();
+        if let Some(b) = &self.bunch {
+            let (from, to) = (b.describe(), b.mirrored().describe());
+            note = note.map(|n| n.replace(&from, &to));
+        }
+        if let Some(s) = &self.singular {
+            let [from, to] = s.control.arc.torque_texts();
+            note = note.map(|n| n.replace(&from, &to));
+        }
+        Self {
+            control: self.control.mirrored(),
+            certificate: self.certificate.mirrored(),
+            note,
+            singular: self.singular.as_ref().map(SingularSolution::mirrored),
+            bunch: self.bunch.as_ref().map(Bunch::mirrored),
+            second_order: self.second_order.mirrored(),
+            ..self.clone()
+        }
+    }
+
     /// Certified, and meeting the end conditions within `opts.residual_tol`.
     pub fn settled(&self, opts: &OptimumOptions) -> bool {
         self.certificate.status.is_certified() && self.residual <= opts.residual_tol

@@ -9,8 +9,14 @@
 //! parent (and, in the repair and its sheet chain, a bounded set of neighbours), so the
 //! result does not depend on the number of threads, and one target can be solved exactly
 //! as the sweep solves it by walking its chains (what `solve` does, [`Replay`]).
+//!
+//! From the start (0, 0) the sweep and its analysis are centrally symmetric bit for bit,
+//! so by default ([`SweepOptions::mirror`]) only the nodes of orientation 1 are solved and
+//! the others take their mirror nodes' values mirrored ([`Answer::mirrored`],
+//! [`Analysis::mirrored`]): the same outcome in about half the time.
 
 pub mod lattice;
+mod mirror;
 mod optimum;
 pub mod replay;
 pub mod sheet;
@@ -34,6 +40,7 @@ use crate::region::RegionMap;
 use crate::status::PointStatus;
 use crate::three_switch::strategy::{self, Context, Parent};
 use crate::three_switch::{Answer, SolverOptions};
+use mirror::{Symmetry, over_tree_mirrored};
 
 /// Distance below which a target counts as on Φ0.
 pub const ON_TOL: f64 = 1e-9;
@@ -47,6 +54,10 @@ pub struct SweepOptions {
     pub on_tol: f64,
     /// Solver options.
     pub solver: SolverOptions,
+    /// Solve only the nodes of orientation 1 and mirror the others, where the central
+    /// symmetry about the start is exact (from (0, 0)); the outcome is the same bit for
+    /// bit either way, in about half the time.
+    pub mirror: bool,
 }
 
 impl Default for SweepOptions {
@@ -55,6 +66,7 @@ impl Default for SweepOptions {
             grid: 101,
             on_tol: ON_TOL,
             solver: SolverOptions::default(),
+            mirror: true,
         }
     }
 }
@@ -110,6 +122,9 @@ pub struct Sweep {
     /// The points (by index) whose final answer took a solution of a sheet chain
     /// ([`sheet`]): a mode of the other kind carried toward Φ0.
     pub from_sheets: std::collections::BTreeSet<usize>,
+    /// Whether half the grid was mirrored ([`SweepOptions::mirror`]): its analysis
+    /// ([`analyse_sweep`]) does the same.
+    pub mirrored: bool,
 }
 
 impl Sweep {
@@ -279,16 +294,19 @@ where
 pub const REPAIR_PASSES: usize = 3;
 
 /// The tree values of a forest of targets (`parents` by index): each solved from its
-/// parent's answer, as soon as that is done, in parallel.
+/// parent's answer, as soon as that is done, in parallel (half of them mirrored, with
+/// `sym`).
 pub(crate) fn solve_forest(
     ctx: &Context,
     targets: &[[f64; 2]],
     regions: &[Option<Region>],
     parents: &[Option<usize>],
+    sym: Option<Symmetry>,
     tick: &(dyn Fn() + Sync),
 ) -> Vec<Option<Answer>> {
-    over_tree(
+    over_tree_mirrored(
         parents,
+        sym,
         |k, parent: Option<&Option<Answer>>| tree_value(ctx, targets, regions, parents, k, parent),
         tick,
     )
@@ -337,17 +355,19 @@ pub(crate) fn repair_at<'a>(
 /// One Jacobi pass of the lateral repair over the grid: every node reads the previous
 /// pass only. Only `dirty` nodes (whose neighbours changed in the previous pass, or all
 /// in the first) are looked at: the others would find the same offers as before. Returns
-/// the nodes that changed and their new answers.
+/// the nodes that changed and their new answers (with `sym`, the solved ones' mirrored
+/// at their mirror nodes).
 fn repair_pass(
     lattice: &Lattice,
     answers: &[Option<Answer>],
     dirty: &[bool],
     ctx: &Context,
+    sym: Option<Symmetry>,
     progress: &dyn Progress,
 ) -> Vec<(usize, Answer)> {
-    (0..answers.len())
+    let solved: Vec<(usize, Answer)> = (0..answers.len())
         .into_par_iter()
-        .filter(|&k| dirty[k])
+        .filter(|&k| dirty[k] && sym.is_none_or(|s| s.solved(k)))
         .filter_map(|k| {
             progress.tick();
             let own = answers[k].as_ref()?;
@@ -356,7 +376,14 @@ fn repair_pass(
             })
             .map(|a| (k, a))
         })
-        .collect()
+        .collect();
+    let Some(s) = sym else { return solved };
+    let mirrored: Vec<(usize, Answer)> = solved
+        .iter()
+        .filter(|(k, _)| s.mirror(*k) != *k)
+        .map(|(k, a)| (s.mirror(*k), a.mirrored()))
+        .collect();
+    solved.into_iter().chain(mirrored).collect()
 }
 
 /// Classifies and solves the `n × n` grid over the map's box (see the module docs),
@@ -373,6 +400,7 @@ pub fn sweep(map: &RegionMap, opts: &SweepOptions, progress: &dyn Progress) -> S
         .map(|k| map.classify(lattice.target(lattice.node(k)), opts.on_tol))
         .collect();
     let parents = parents(&lattice, &regions);
+    let sym = Symmetry::of(&lattice, &regions, opts.mirror);
     let arm = map.boundary.arm;
     let ctx = Context {
         arm: &arm,
@@ -382,17 +410,17 @@ pub fn sweep(map: &RegionMap, opts: &SweepOptions, progress: &dyn Progress) -> S
     };
     let targets: Vec<[f64; 2]> = (0..n2).map(|k| lattice.target(lattice.node(k))).collect();
     progress.phase(Phase::Sweep, Some(n2 as u64));
-    let mut answers = solve_forest(&ctx, &targets, &regions, &parents, &|| progress.tick());
+    let tick = || progress.tick();
+    let mut answers = solve_forest(&ctx, &targets, &regions, &parents, sym, &tick);
     progress.done();
-    let sheets = sheet::values(&ctx, &lattice, &regions, &answers);
+    let sheets = sheet::values(&ctx, &lattice, &regions, &answers, sym);
     let mut dirty = vec![true; n2];
     let mut tree_values = std::collections::BTreeMap::new();
     for _ in 0..REPAIR_PASSES {
-        progress.phase(
-            Phase::Repair,
-            Some(dirty.iter().filter(|&&d| d).count() as u64),
-        );
-        let updates = repair_pass(&lattice, &answers, &dirty, &ctx, progress);
+        // One tick per node looked at (the solved ones, with `sym`).
+        let looked_at = (0..n2).filter(|&k| dirty[k] && sym.is_none_or(|s| s.solved(k)));
+        progress.phase(Phase::Repair, Some(looked_at.count() as u64));
+        let updates = repair_pass(&lattice, &answers, &dirty, &ctx, sym, progress);
         progress.done();
         dirty = vec![false; n2];
         for (k, a) in updates {
@@ -431,6 +459,7 @@ pub fn sweep(map: &RegionMap, opts: &SweepOptions, progress: &dyn Progress) -> S
         points,
         tree_values,
         from_sheets,
+        mirrored: sym.is_some(),
     }
 }
 

@@ -20,7 +20,8 @@ use std::collections::BTreeMap;
 
 use rayon::prelude::*;
 
-use super::{Lattice, Sweep, over_tree, parents};
+use super::mirror::{Mirror, Symmetry, over_tree_mirrored};
+use super::{Lattice, Sweep, parents};
 use crate::control::{Control, Relay};
 use crate::integrate::IntegrationError;
 use crate::model::{Arm, Endpoints};
@@ -408,7 +409,8 @@ fn pick(found: Vec<Optimum>) -> (Option<Optimum>, usize, Vec<Relay>) {
 /// (its three-switch answer before the lateral repair, as `solve` can replay it along one
 /// chain); a node's own analysis is that, or where the repair changed its answer, the
 /// analysis of its final answer from its parent's tree analysis; then it is repaired from
-/// its neighbours' tree analyses ([`repair_optimum`]).
+/// its neighbours' tree analyses ([`repair_optimum`]). Where the sweep mirrored half the
+/// grid ([`Sweep::mirrored`]), so does its analysis ([`Analysis::mirrored`]).
 pub fn analyse_sweep(
     map: &RegionMap,
     sweep: &mut Sweep,
@@ -431,17 +433,21 @@ pub fn analyse_sweep(
             .ok()
             .map(|a| Box::new(a.compact()))
     };
-    let analyses = over_tree(
+    let sym = Symmetry::of(&lattice, &regions, sweep.mirrored);
+    let solved = |k: &usize| sym.is_none_or(|s| s.solved(*k));
+    let analyses = over_tree_mirrored(
         &parents,
+        sym,
         |k, parent: Option<&Option<Box<Analysis>>>| {
             let answer = trees.get(&k).or(points[k].answer.as_ref());
             analysed(answer, parent.and_then(Option::as_deref), k)
         },
         tick,
     );
-    let finals: BTreeMap<usize, Option<Box<Analysis>>> = trees
+    let mut finals: BTreeMap<usize, Option<Box<Analysis>>> = trees
         .keys()
         .copied()
+        .filter(solved)
         .collect::<Vec<_>>()
         .into_par_iter()
         .map(|k| {
@@ -449,8 +455,15 @@ pub fn analyse_sweep(
             (k, analysed(points[k].answer.as_ref(), parent, k))
         })
         .collect();
+    if let Some(s) = sym {
+        let mirrored: Vec<_> = finals
+            .iter()
+            .map(|(&k, a)| (s.mirror(k), a.mirrored()))
+            .collect();
+        finals.extend(mirrored);
+    }
     let own = |k: usize| finals.get(&k).unwrap_or(&analyses[k]).as_deref();
-    let repaired = repair_sweep(&arm, &lattice, points, own, &analyses, opts);
+    let repaired = repair_sweep(&arm, &lattice, points, own, &analyses, sym, opts);
     for (p, a) in sweep.points.iter_mut().zip(repaired) {
         p.optimal = a;
     }
@@ -481,18 +494,23 @@ pub fn final_analysis(
 }
 
 /// [`repair_optimum`] at every analysed node (`own`) from its grid neighbours' tree
-/// analyses (one Jacobi pass: every node reads the tree values only), in parallel.
+/// analyses (one Jacobi pass: every node reads the tree values only), in parallel (with
+/// `sym`, at the solved nodes, mirrored at the others).
 fn repair_sweep<'a>(
     arm: &Arm,
     lattice: &Lattice,
     points: &[super::GridPoint],
     own: impl Fn(usize) -> Option<&'a Analysis> + Sync,
     analyses: &[Option<Box<Analysis>>],
+    sym: Option<Symmetry>,
     opts: &OptimumOptions,
 ) -> Vec<Option<Box<Analysis>>> {
-    (0..analyses.len())
+    let mut out: Vec<Option<Box<Analysis>>> = (0..analyses.len())
         .into_par_iter()
         .map(|k| {
+            if sym.is_some_and(|s| !s.solved(k)) {
+                return None;
+            }
             let own = own(k)?;
             let nbs: Vec<Link> = lattice
                 .neighbours(lattice.node(k))
@@ -504,5 +522,11 @@ fn repair_sweep<'a>(
             };
             Some(Box::new(final_analysis(arm, &e, own, &nbs, opts).compact()))
         })
-        .collect()
+        .collect();
+    if let Some(s) = sym {
+        for k in (0..out.len()).filter(|&k| !s.solved(k)) {
+            out[k] = out[s.mirror(k)].mirrored();
+        }
+    }
+    out
 }

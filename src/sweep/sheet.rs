@@ -215,6 +215,7 @@ pub(crate) fn values(
     lattice: &Lattice,
     regions: &[Option<Region>],
     tree: &[Option<Answer>],
+    sym: Option<super::mirror::Symmetry>,
 ) -> Vec<Option<Value>> {
     let map = ctx.map;
     let n2 = regions.len();
@@ -242,8 +243,9 @@ pub(crate) fn values(
             _ => None,
         })
         .collect();
-    super::over_tree(
+    super::mirror::over_tree_mirrored(
         &parents,
+        sym,
         |k, parent: Option<&Option<Value>>| {
             let link = links[k].as_ref()?;
             let target = lattice.target(lattice.node(k));

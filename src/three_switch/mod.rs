@@ -222,7 +222,63 @@ pub struct Answer {
     pub best: Option<usize>,
 }
 
+impl Linearization {
+    /// The linearization at the mirrored target `(φ, M) → (−φ, −M)` (from the start
+    /// (0, 0)): the same times, the end state and its derivatives negated.
+    pub fn mirrored(&self) -> Self {
+        Self {
+            times: self.times,
+            x_final: self.x_final.map(|v| -v),
+            jac: self.jac.map(|row| row.map(|v| -v)),
+        }
+    }
+}
+
+impl ModeSolution {
+    /// The solution of the mirrored mode at the mirrored target: the same times.
+    pub fn mirrored(&self) -> Self {
+        Self {
+            mode: self.mode.mirrored(),
+            linearization: self.linearization.as_ref().map(|l| Box::new(l.mirrored())),
+            ..self.clone()
+        }
+    }
+}
+
+impl Candidate {
+    /// The candidate of the mirrored mode at the mirrored target (a failure's reason is
+    /// the same).
+    pub fn mirrored(&self) -> Self {
+        Self {
+            mode: self.mode.mirrored(),
+            outcome: self
+                .outcome
+                .as_ref()
+                .map(ModeSolution::mirrored)
+                .map_err(Clone::clone),
+        }
+    }
+}
+
 impl Answer {
+    /// The answer at the mirrored target `(φ, M) → (−φ, −M)` from the start (0, 0): the
+    /// mirrored region and candidates, in the same order (as the sweep computes it there,
+    /// bit for bit: the mirror is exact in binary64).
+    ///
+    /// ```
+    /// use regionmap::pipeline::Problem;
+    /// let p = Problem::builder().build().unwrap();
+    /// let a = p.solve([1.0, 2.0]).unwrap().answer;
+    /// assert_eq!(a.mirrored(), p.solve([-1.0, -2.0]).unwrap().answer);
+    /// ```
+    pub fn mirrored(&self) -> Self {
+        Self {
+            region: self.region.mirrored(),
+            candidates: self.candidates.iter().map(Candidate::mirrored).collect(),
+            best: self.best,
+        }
+    }
+
     /// The answer at the start itself: nothing to do, `T = 0`.
     pub fn at_start() -> Self {
         let mode = Mode::new(crate::modes::OneSwitch::M1, 0, 0);
