@@ -458,6 +458,7 @@ pub fn analyse_sweep(
     if let Some(s) = sym {
         let mirrored: Vec<_> = finals
             .iter()
+            .filter(|(k, _)| s.mirror(**k) != **k)
             .map(|(&k, a)| (s.mirror(k), a.mirrored()))
             .collect();
         finals.extend(mirrored);
