@@ -188,7 +188,8 @@ fn the_optimum_never_exceeds_the_three_switch_time_and_is_section_2_at_l0() {
 #[test]
 fn mirrored_targets_have_the_same_optimum() {
     // From the origin the mirror is exact in binary64, and so is the search: the same T,
-    // switchings and certificate bit for bit, the first signs opposite.
+    // switchings and certificate bit for bit, the first signs opposite (at [1, −3] with a
+    // singular arc).
     let arm = Arm::paper().with_l(0.5).unwrap();
     for target in [[1.0, 2.0], [2.5, -1.0], [-3.0, 4.0], [1.0, -3.0]] {
         let e = Endpoints::from_origin(target);
@@ -206,6 +207,13 @@ fn mirrored_targets_have_the_same_optimum() {
         assert_eq!(a.certificate.max_violation, b.certificate.max_violation);
         assert_eq!(a.second_order.min_eigenvalue, b.second_order.min_eigenvalue);
         assert_eq!(a.singular.is_some(), b.singular.is_some(), "{target:?}");
+        // And `Optimum::mirrored` (what a map mirrors half its grid with) is that optimum:
+        // every field, the dense costate samples, the singular arc and the notes included.
+        assert_eq!(
+            format!("{:?}", a.mirrored()),
+            format!("{b:?}"),
+            "{target:?}"
+        );
     }
 }
 
