@@ -425,8 +425,9 @@ fn mirroring_half_the_grid_changes_nothing() {
     // (`Options::mirror`). Against every node solved and analysed: the same points, tree
     // values and sheet offers, compared by their `Debug` text (every field, the sign of
     // a zero and the notes' numbers included). l = 0.5 and 0.2 have singular arcs and
-    // order-2 bunches (notes with torques), l = 0.6 failures and unsolved targets.
-    for (l, grid) in [(0.5, 31), (0.2, 31), (0.6, 15)] {
+    // order-2 bunches (notes with torques), l = 0.6 failures and unsolved targets; the
+    // even grid has no node at the start (its first ring are roots, mirrored in pairs).
+    for (l, grid) in [(0.5, 31), (0.2, 31), (0.6, 15), (0.5, 20)] {
         let arm = Arm::paper().with_l(l).unwrap();
         let sweep = |mirror: bool| {
             let p = Problem::builder()
@@ -454,6 +455,9 @@ fn mirroring_half_the_grid_changes_nothing() {
             .filter_map(|p| p.optimal.as_ref()?.optimum.as_ref().ok()?.note.as_ref())
             .filter(|n| n.contains("torque"))
             .count();
-        assert!(l == 0.6 || notes >= 10, "l {l}: {notes} notes with torques");
+        assert!(
+            l == 0.6 || grid == 20 || notes >= 10,
+            "l {l}: {notes} notes with torques"
+        );
     }
 }
