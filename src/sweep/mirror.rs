@@ -40,6 +40,35 @@ impl Symmetry {
     }
 }
 
+/// Whether node `k` is computed: every node without `sym`, the solved ones with it.
+pub(crate) fn computed(sym: Option<Symmetry>, k: usize) -> bool {
+    sym.is_none_or(|s| s.solved(k))
+}
+
+/// The values of some computed nodes (by index), and with `sym` the mirror image of each
+/// at its mirror node (the start, its own mirror, keeps its value).
+pub(crate) fn with_mirrors<R: Mirror>(
+    sym: Option<Symmetry>,
+    values: Vec<(usize, R)>,
+) -> Vec<(usize, R)> {
+    let Some(s) = sym else { return values };
+    let mirrored: Vec<(usize, R)> = values
+        .iter()
+        .filter(|(k, _)| s.mirror(*k) != *k)
+        .map(|(k, v)| (s.mirror(*k), v.mirrored()))
+        .collect();
+    values.into_iter().chain(mirrored).collect()
+}
+
+/// With `sym`, the value of every node that is not computed replaced by the mirror image
+/// of its mirror node's.
+pub(crate) fn mirror_the_rest<R: Mirror>(sym: Option<Symmetry>, values: &mut [R]) {
+    let Some(s) = sym else { return };
+    for k in (0..values.len()).filter(|&k| !s.solved(k)) {
+        values[k] = values[s.mirror(k)].mirrored();
+    }
+}
+
 /// A value of a node that has a mirror image at the mirror node.
 pub(crate) trait Mirror {
     /// The value at the mirror node.

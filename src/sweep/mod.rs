@@ -40,7 +40,7 @@ use crate::region::RegionMap;
 use crate::status::PointStatus;
 use crate::three_switch::strategy::{self, Context, Parent};
 use crate::three_switch::{Answer, SolverOptions};
-use mirror::{Symmetry, over_tree_mirrored};
+use mirror::{Symmetry, computed, over_tree_mirrored, with_mirrors};
 
 /// Distance below which a target counts as on Φ0.
 pub const ON_TOL: f64 = 1e-9;
@@ -367,7 +367,7 @@ fn repair_pass(
 ) -> Vec<(usize, Answer)> {
     let solved: Vec<(usize, Answer)> = (0..answers.len())
         .into_par_iter()
-        .filter(|&k| dirty[k] && sym.is_none_or(|s| s.solved(k)))
+        .filter(|&k| dirty[k] && computed(sym, k))
         .filter_map(|k| {
             progress.tick();
             let own = answers[k].as_ref()?;
@@ -377,13 +377,7 @@ fn repair_pass(
             .map(|a| (k, a))
         })
         .collect();
-    let Some(s) = sym else { return solved };
-    let mirrored: Vec<(usize, Answer)> = solved
-        .iter()
-        .filter(|(k, _)| s.mirror(*k) != *k)
-        .map(|(k, a)| (s.mirror(*k), a.mirrored()))
-        .collect();
-    solved.into_iter().chain(mirrored).collect()
+    with_mirrors(sym, solved)
 }
 
 /// Classifies and solves the `n × n` grid over the map's box (see the module docs),
@@ -418,7 +412,7 @@ pub fn sweep(map: &RegionMap, opts: &SweepOptions, progress: &dyn Progress) -> S
     let mut tree_values = std::collections::BTreeMap::new();
     for _ in 0..REPAIR_PASSES {
         // One tick per node looked at (the solved ones, with `sym`).
-        let looked_at = (0..n2).filter(|&k| dirty[k] && sym.is_none_or(|s| s.solved(k)));
+        let looked_at = (0..n2).filter(|&k| dirty[k] && computed(sym, k));
         progress.phase(Phase::Repair, Some(looked_at.count() as u64));
         let updates = repair_pass(&lattice, &answers, &dirty, &ctx, sym, progress);
         progress.done();

@@ -20,7 +20,7 @@ use std::collections::BTreeMap;
 
 use rayon::prelude::*;
 
-use super::mirror::{Mirror, Symmetry, over_tree_mirrored};
+use super::mirror::{Symmetry, computed, mirror_the_rest, over_tree_mirrored, with_mirrors};
 use super::{Lattice, Sweep, parents};
 use crate::control::{Control, Relay};
 use crate::integrate::IntegrationError;
@@ -434,7 +434,6 @@ pub fn analyse_sweep(
             .map(|a| Box::new(a.compact()))
     };
     let sym = Symmetry::of(&lattice, &regions, sweep.mirrored);
-    let solved = |k: &usize| sym.is_none_or(|s| s.solved(*k));
     let analyses = over_tree_mirrored(
         &parents,
         sym,
@@ -444,10 +443,10 @@ pub fn analyse_sweep(
         },
         tick,
     );
-    let mut finals: BTreeMap<usize, Option<Box<Analysis>>> = trees
+    let solved_finals: Vec<(usize, Option<Box<Analysis>>)> = trees
         .keys()
         .copied()
-        .filter(solved)
+        .filter(|&k| computed(sym, k))
         .collect::<Vec<_>>()
         .into_par_iter()
         .map(|k| {
@@ -455,14 +454,8 @@ pub fn analyse_sweep(
             (k, analysed(points[k].answer.as_ref(), parent, k))
         })
         .collect();
-    if let Some(s) = sym {
-        let mirrored: Vec<_> = finals
-            .iter()
-            .filter(|(k, _)| s.mirror(**k) != **k)
-            .map(|(&k, a)| (s.mirror(k), a.mirrored()))
-            .collect();
-        finals.extend(mirrored);
-    }
+    let finals: BTreeMap<usize, Option<Box<Analysis>>> =
+        with_mirrors(sym, solved_finals).into_iter().collect();
     let own = |k: usize| finals.get(&k).unwrap_or(&analyses[k]).as_deref();
     let repaired = repair_sweep(&arm, &lattice, points, own, &analyses, sym, opts);
     for (p, a) in sweep.points.iter_mut().zip(repaired) {
@@ -509,7 +502,7 @@ fn repair_sweep<'a>(
     let mut out: Vec<Option<Box<Analysis>>> = (0..analyses.len())
         .into_par_iter()
         .map(|k| {
-            if sym.is_some_and(|s| !s.solved(k)) {
+            if !computed(sym, k) {
                 return None;
             }
             let own = own(k)?;
@@ -524,10 +517,6 @@ fn repair_sweep<'a>(
             Some(Box::new(final_analysis(arm, &e, own, &nbs, opts).compact()))
         })
         .collect();
-    if let Some(s) = sym {
-        for k in (0..out.len()).filter(|&k| !s.solved(k)) {
-            out[k] = out[s.mirror(k)].mirrored();
-        }
-    }
+    mirror_the_rest(sym, &mut out);
     out
 }
