@@ -630,7 +630,12 @@ impl Problem {
             None => lattice.cell(target),
         };
         let wanted: Vec<Node> = neighbours.iter().copied().chain(parent).collect();
-        let oopts = self.optimum_options();
+        // The chain's analyses only hand their optima on: no second order (the target's
+        // own analysis, `analysis_of`, has it).
+        let oopts = OptimumOptions {
+            second_order: false,
+            ..self.optimum_options()
+        };
         if optimal {
             // The answer's window and the tree analyses it needs, in one pass.
             let base = Vec::from_iter(node.or(parent));

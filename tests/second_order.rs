@@ -267,3 +267,33 @@ fn near_the_mass_matrix_bound_a_hessian_its_differences_cannot_fix_is_no_verdict
         "measured {measured}, Hessian {lam} ± {err}"
     );
 }
+
+/// Without the second-order test a search finds the same optimum (nothing else in it
+/// reads the verdict, which is what lets `solve --optimal` leave it out along the chain),
+/// and says that it did not test it.
+#[test]
+fn the_search_without_the_second_order_test_finds_the_same_optimum() {
+    let arm = Arm::paper().with_l(0.5).unwrap();
+    let problem = Problem::builder().arm(arm).build().unwrap();
+    for target in [[1.0, 2.0], [2.783255, 2.653914], [-3.533902, -0.507638]] {
+        let t = problem.solve(target).unwrap();
+        let best = t.answer.best().unwrap();
+        let u = best.mode.relay(&arm, best.times).unwrap();
+        let with = regionmap::optimal::OptimumOptions::default();
+        let without = regionmap::optimal::OptimumOptions {
+            second_order: false,
+            ..with
+        };
+        let a = regionmap::optimal::optimize(&arm, &t.endpoints, &u, &with).unwrap();
+        let mut b = regionmap::optimal::optimize(&arm, &t.endpoints, &u, &without).unwrap();
+        assert_eq!(b.second_order.status, SecondOrderStatus::NotApplicable);
+        assert!(b.second_order.reason.contains("not tested"));
+        assert_ne!(
+            a.second_order.status,
+            SecondOrderStatus::NotApplicable,
+            "{target:?}"
+        );
+        b.second_order = a.second_order.clone();
+        assert_eq!(format!("{a:?}"), format!("{b:?}"), "{target:?}");
+    }
+}

@@ -11,6 +11,8 @@
 use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
+use rayon::prelude::*;
+
 thread_local! {
     /// Steps left on this thread (`u64::MAX`: no budget).
     static LEFT: Cell<u64> = const { Cell::new(u64::MAX) };
@@ -50,6 +52,45 @@ pub fn with_budget<R>(steps: u64, f: impl FnOnce() -> R) -> R {
         })
     });
     r
+}
+
+/// `f` over `items` in parallel, with the outcome of a loop that runs them one after
+/// another on this thread's budget and stops at the first error. Each runs on what this
+/// thread has left when they start; where all succeed within that in all, they are that
+/// loop's results (an integration's outcome depends on its budget only where it runs
+/// out), and what they used is charged here. Otherwise they are run again one after
+/// another, so that the error is the one the loop meets first, the budget's included.
+/// While they run, this thread has no budget of its own: what it takes up meanwhile
+/// (rayon's work stealing) sets its own. `f` must not wait on rayon itself.
+pub(crate) fn par_try_map<T, R, E>(
+    items: &[T],
+    f: impl Fn(&T) -> Result<R, E> + Sync,
+) -> Result<Vec<R>, E>
+where
+    T: Sync,
+    R: Send,
+    E: Send,
+{
+    if items.len() < 2 {
+        return items.iter().map(&f).collect();
+    }
+    let left = LEFT.with(|l| l.replace(u64::MAX));
+    let runs: Vec<(Result<R, E>, u64)> = items
+        .par_iter()
+        .map(|x| {
+            let outer = LEFT.with(|l| l.replace(left));
+            let r = f(x);
+            let used = left - LEFT.with(|l| l.replace(outer));
+            (r, used)
+        })
+        .collect();
+    let used = runs.iter().fold(0u64, |s, r| s.saturating_add(r.1));
+    if runs.iter().all(|r| r.0.is_ok()) && (left == u64::MAX || used <= left) {
+        LEFT.with(|l| l.set(if left == u64::MAX { left } else { left - used }));
+        return runs.into_iter().map(|r| r.0).collect();
+    }
+    LEFT.with(|l| l.set(left));
+    items.iter().map(&f).collect()
 }
 
 /// Gives the whole process at most `steps` integrator steps from now on (all threads).
@@ -110,4 +151,88 @@ pub(crate) fn charge() -> bool {
 /// Steps left on this thread's budget (`u64::MAX`: none set).
 pub fn budget_left() -> u64 {
     LEFT.with(Cell::get)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::Relay;
+    use crate::integrate::{DEFAULT_TOL, IntegrationError, final_state};
+    use crate::model::Arm;
+
+    fn relays() -> Vec<Relay> {
+        (0..6)
+            .map(|k| {
+                let t = 2.0 + 0.1 * k as f64;
+                Relay::new(
+                    [2.0, 1.0],
+                    [1, 1],
+                    [vec![0.5 * t], vec![0.45 * t, 0.9 * t]],
+                    t,
+                )
+                .unwrap()
+            })
+            .collect()
+    }
+
+    /// Steps each relay takes, one after another, on an unlimited budget.
+    fn steps_of(arm: &Arm, us: &[Relay]) -> Vec<u64> {
+        us.iter()
+            .map(|u| {
+                with_budget(u64::MAX - 1, || {
+                    let before = budget_left();
+                    final_state(arm, [0.0; 4], u, DEFAULT_TOL).unwrap();
+                    before - budget_left()
+                })
+            })
+            .collect()
+    }
+
+    #[test]
+    fn parallel_runs_charge_and_fail_as_a_loop_does() {
+        let (arm, us) = (Arm::paper(), relays());
+        let steps = steps_of(&arm, &us);
+        let total: u64 = steps.iter().sum();
+        let run = |u: &Relay| final_state(&arm, [0.0; 4], u, DEFAULT_TOL);
+        let sequential = |budget: u64| {
+            with_budget(budget, || {
+                let r: Result<Vec<_>, IntegrationError> = us.iter().map(run).collect();
+                (r, budget_left())
+            })
+        };
+        let parallel = |budget: u64| {
+            with_budget(budget, || {
+                let r = par_try_map(&us, |u| run(u));
+                (r, budget_left())
+            })
+        };
+        // Enough for all, exactly enough, and short by one step of the last, of the
+        // third, and of the first.
+        let short = |k: usize| steps[..=k].iter().sum::<u64>() - 1;
+        for budget in [total + 1000, total, short(5), short(2), short(0)] {
+            let (a, b) = (sequential(budget), parallel(budget));
+            assert_eq!(format!("{a:?}"), format!("{b:?}"), "budget {budget}");
+        }
+        // Within the budget, what is left is what the loop leaves.
+        assert_eq!(parallel(total + 1000).1, 1000);
+        assert!(matches!(
+            parallel(short(2)).0,
+            Err(IntegrationError::BudgetExhausted { .. })
+        ));
+    }
+
+    #[test]
+    fn each_runs_on_what_was_left_whichever_thread_runs_it() {
+        let (arm, us) = (Arm::paper(), relays());
+        let first: u64 = steps_of(&arm, &us)[..3].iter().sum();
+        let budget = 1_000_000;
+        let seen = with_budget(budget, || {
+            us[..3]
+                .iter()
+                .try_for_each(|u| final_state(&arm, [0.0; 4], u, DEFAULT_TOL).map(drop))
+                .unwrap();
+            par_try_map(&us, |_| Ok::<u64, IntegrationError>(budget_left())).unwrap()
+        });
+        assert!(seen.iter().all(|&s| s == budget - first), "{seen:?}");
+    }
 }

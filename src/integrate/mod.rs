@@ -7,6 +7,7 @@
 mod budget;
 pub mod dop853;
 
+pub(crate) use budget::par_try_map;
 pub use budget::{budget_left, process_budget_exhausted, set_process_budget, with_budget};
 
 pub use dop853::{DEFAULT_TOL, IntegrationError, Tolerance};

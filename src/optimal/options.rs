@@ -96,6 +96,12 @@ pub struct OptimumOptions {
     /// [`CHATTER_SWITCHES`]. Relays with more switchings approach the arc's chattering
     /// optimum from above and may meet the certificate's tolerance.
     pub chatter_switches: usize,
+    /// Whether a search tests its result for second-order sufficiency (default true);
+    /// false leaves [`super::Optimum::second_order`] `not_applicable`, "not tested".
+    /// Nothing else in the search reads the verdict: the optima along a chain of parents
+    /// that `solve --optimal` replays are searched without it (only the target's is
+    /// reported), as the same searches with it give.
+    pub second_order: bool,
 }
 
 /// The fewest and most switchings [`OptimumOptions::chatter_switches`] may ask for.
@@ -130,6 +136,7 @@ impl Default for OptimumOptions {
             certify: CertifyOptions::default(),
             starts: Starts::Faster,
             chatter_switches: CHATTER_SWITCHES,
+            second_order: true,
         }
     }
 }

@@ -386,15 +386,19 @@ fn optimise_structure(
         let base_gl = j.transpose() * &mu;
         let h = 1e-6 * cur.t_final().max(1.0);
         let k = z.ncols();
-        let mut wz = DMatrix::zeros(n, k);
-        for col in 0..k {
+        // The shifted points' Jacobians, in parallel (the same as one after another).
+        let columns: Vec<usize> = (0..k).collect();
+        let jacobians = integrate::par_try_map(&columns, |&col| {
             let shifted: Vec<f64> = cur
                 .flat()
                 .iter()
                 .enumerate()
                 .map(|(i, v)| v + h * z[(i, col)])
                 .collect();
-            let (_, jp) = constraints(arm, e, &cur.with_flat(&shifted), hessian_tol)?;
+            constraints(arm, e, &cur.with_flat(&shifted), hessian_tol).map(|(_, jp)| jp)
+        })?;
+        let mut wz = DMatrix::zeros(n, k);
+        for (col, jp) in jacobians.iter().enumerate() {
             wz.set_column(col, &((jp.transpose() * &mu - &base_gl) / h));
         }
         let hr = z.transpose() * &wz;
@@ -821,6 +825,12 @@ fn second_order_of(
     best: &Optimum,
     opts: &OptimumOptions,
 ) -> Result<SecondOrder, IntegrationError> {
+    if !opts.second_order {
+        return Ok(SecondOrder::bare(
+            SecondOrderStatus::NotApplicable,
+            "not tested (OptimumOptions::second_order is off)",
+        ));
+    }
     if best.singular.is_some() {
         return Ok(SecondOrder::bare(
             SecondOrderStatus::NotApplicable,
