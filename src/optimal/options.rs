@@ -98,9 +98,9 @@ pub struct OptimumOptions {
     pub chatter_switches: usize,
     /// Whether a search tests its result for second-order sufficiency (default true);
     /// false leaves [`super::Optimum::second_order`] `not_applicable`, "not tested".
-    /// Nothing else in the search reads the verdict: the optima along a chain of parents
-    /// that `solve --optimal` replays are searched without it (only the target's is
-    /// reported), as the same searches with it give.
+    /// Nothing else in a search reads the verdict, so it finds the same optimum without
+    /// it: `solve --optimal` leaves it out along the chain of parents it replays (only
+    /// the target's verdict is reported).
     pub second_order: bool,
 }
 

@@ -736,8 +736,9 @@ fn tight_cluster(
 /// that gives no extremal, again with the run's lone end switchings left out of the arc
 /// (a gap more than 4 times the median of the rest), and where the whole run gives an
 /// arc that is no extremal, with one switching left out at either end or both
-/// (the private `cuts`). `None` when there is no such cluster, Newton fails, or the ordering of
-/// the times breaks. The result carries its own certificate; check its status.
+/// (the private `cuts`). `None` when there is no such cluster, Newton fails, or the
+/// ordering of the times breaks. The result carries its own certificate; check its
+/// status.
 /// [`super::optimize`] calls this where its relay search ends in chattering (not where
 /// the switchings bunch on an arc of order 2).
 ///
