@@ -372,6 +372,36 @@ pub fn arc_flows(
     })
 }
 
+impl ArcFlows {
+    /// `Φ(T, b_k)` for `k = 0..=n` (the last the identity).
+    pub fn to_end(&self) -> Vec<Mat4> {
+        let n = self.stms.len();
+        let mut suffix = vec![IDENTITY; n + 1];
+        for k in (0..n).rev() {
+            suffix[k] = mat_mul(&suffix[k + 1], &self.stms[k]);
+        }
+        suffix
+    }
+
+    /// The index `k` of the boundary `b_k = tau` (a switching time of the relay).
+    pub fn boundary_index(&self, tau: f64) -> usize {
+        self.times
+            .binary_search_by(|b| b.total_cmp(&tau))
+            .expect("switching time is a boundary")
+    }
+}
+
+/// `f(x, M⁻) − f(x, M⁺)` at switch `j` of drive `d` of `u`: the jump of the flow there,
+/// torques of the other drive left out (they cancel).
+fn switch_jump(arm: &Arm, x: &State, u: &Relay, d: usize, j: usize) -> State {
+    let mut before = [0.0; 2];
+    let mut after = [0.0; 2];
+    before[d] = u.level(d, j);
+    after[d] = u.level(d, j + 1);
+    let (fb, fa) = (arm.rhs(x, before), arm.rhs(x, after));
+    std::array::from_fn(|i| fb[i] - fa[i])
+}
+
 /// A sample of the state and of the state-transition matrix of its arc.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StmSample {
@@ -486,17 +516,9 @@ pub fn sensitivity(
     let mut x = x0;
     let mut h = 0.0;
     let mut next = 0;
-    let jump = |x: &State, d: usize, j: usize| -> State {
-        let mut before = [0.0; 2];
-        let mut after = [0.0; 2];
-        before[d] = u.level(d, j);
-        after[d] = u.level(d, j + 1);
-        let (fb, fa) = (arm.rhs(x, before), arm.rhs(x, after));
-        std::array::from_fn(|i| fb[i] - fa[i])
-    };
     for w in times.windows(2) {
         while next < order.len() && order[next].0 <= w[0] {
-            vecs.push(jump(&x, order[next].1, order[next].2));
+            vecs.push(switch_jump(arm, &x, u, order[next].1, order[next].2));
             next += 1;
         }
         let arc = Arc {
@@ -516,7 +538,7 @@ pub fn sensitivity(
     }
     // Switches at T itself: the jump at the end state.
     while next < order.len() {
-        vecs.push(jump(&x, order[next].1, order[next].2));
+        vecs.push(switch_jump(arm, &x, u, order[next].1, order[next].2));
         next += 1;
     }
     let mut d_switch: [Vec<State>; 2] = [
@@ -542,12 +564,7 @@ pub fn sensitivity_by_stm(
     tol: Tolerance,
 ) -> Result<Sensitivity, IntegrationError> {
     let flows = arc_flows(arm, x0, u, tol)?;
-    let n = flows.stms.len();
-    // suffix[k] = Φ(T, b_k).
-    let mut suffix = vec![IDENTITY; n + 1];
-    for k in (0..n).rev() {
-        suffix[k] = mat_mul(&suffix[k + 1], &flows.stms[k]);
-    }
+    let suffix = flows.to_end();
     let x_final = *flows.states.last().expect("non-empty");
     let d_final_time = arm.rhs(&x_final, u.torque(u.t_final()));
     let d_switch = std::array::from_fn(|d| {
@@ -555,19 +572,8 @@ pub fn sensitivity_by_stm(
             .iter()
             .enumerate()
             .map(|(j, &tau)| {
-                let k = flows
-                    .times
-                    .binary_search_by(|b| b.total_cmp(&tau))
-                    .expect("switching time is a boundary");
-                let x = flows.states[k];
-                let mut before = [0.0; 2];
-                let mut after = [0.0; 2];
-                before[d] = u.level(d, j);
-                after[d] = u.level(d, j + 1);
-                let fb = arm.rhs(&x, before);
-                let fa = arm.rhs(&x, after);
-                let jump: State = std::array::from_fn(|i| fb[i] - fa[i]);
-                mat_vec(&suffix[k], &jump)
+                let k = flows.boundary_index(tau);
+                mat_vec(&suffix[k], &switch_jump(arm, &flows.states[k], u, d, j))
             })
             .collect()
     });

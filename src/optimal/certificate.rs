@@ -15,7 +15,7 @@ use super::options::CertifyOptions;
 use crate::control::Relay;
 use crate::integrate::{self, IntegrationError, StmSample, verification_tol};
 use crate::model::{Arm, Endpoints, State, dynamics};
-use crate::numerics::{IDENTITY, Mat4, dot, invert, mat_mul, mat_vec, transpose};
+use crate::numerics::{Mat4, dot, invert, mat_mul, mat_vec, transpose};
 pub use crate::status::PmpStatus;
 
 /// One sample of the costate side.
@@ -143,107 +143,222 @@ pub fn certify(
     opts: &CertifyOptions,
 ) -> Result<Certificate, IntegrationError> {
     let u = normalized(u);
-    let x0 = e.x0();
-    let (flows, samples) = integrate::stm_samples(arm, x0, &u, opts.samples_per_unit, opts.tol)?;
-    let n_arcs = flows.stms.len();
-    let mut suffix = vec![IDENTITY; n_arcs + 1];
-    for k in (0..n_arcs).rev() {
-        suffix[k] = mat_mul(&suffix[k + 1], &flows.stms[k]);
+    let (flows, samples) =
+        integrate::stm_samples(arm, e.x0(), &u, opts.samples_per_unit, opts.tol)?;
+    let suffix = flows.to_end();
+    let residual = end_residual(arm, e, &u, &flows, opts)?;
+    let switchings = Switchings::of(arm, &u, &flows, &suffix);
+    let null = NullSpace::of(&switchings.rows);
+    let points = sample_points(arm, &u, &flows, &samples, &suffix, &switchings);
+    let lam_t = costate_at_end(arm, &points, &null.basis, opts);
+    let costate = Costate::along(arm, &points, &lam_t);
+    let singular: Vec<usize> = (0..2)
+        .filter(|&d| costate.max_abs[d] <= opts.singular_rtol)
+        .collect();
+    let (max_violation, violation_at) = worst_violation(&points, &costate.samples, &singular);
+    let verdict = Verdict {
+        residual,
+        null_residual: null.residual,
+        max_violation,
+        violation_at,
+        hamiltonian: costate.hamiltonian,
+        singular: &singular,
     }
-    let x_end = *flows.states.last().expect("non-empty");
-    let mut residual = e.miss(&x_end);
+    .judge(opts);
+    Ok(Certificate {
+        status: verdict.status,
+        singular_drive: verdict.singular_drive,
+        max_violation,
+        violation_at,
+        reason: verdict.reason,
+        null_residual: null.residual,
+        conditioning: null.conditioning,
+        null_dimension: null.basis.len(),
+        hamiltonian: costate.hamiltonian,
+        hamiltonian_drift: costate.drift,
+        residual,
+        lambda0: points[0].lambda(&lam_t),
+        samples: costate.samples,
+    })
+}
+
+/// `max |(3.2)|` at the end of `flows`, judged, as every reported residual, by the
+/// verifying re-simulation where it exceeds the bound (the error of the integration at
+/// `opts.tol` can: 3.4e-9 at `l = 0.6`).
+fn end_residual(
+    arm: &Arm,
+    e: &Endpoints,
+    u: &Relay,
+    flows: &integrate::ArcFlows,
+    opts: &CertifyOptions,
+) -> Result<f64, IntegrationError> {
+    let residual = e.miss(flows.states.last().expect("non-empty"));
     if residual > opts.residual_tol {
-        // Judged, as every reported residual, by the verifying re-simulation: the error
-        // of the integration at `opts.tol` can exceed the bound (l = 0.6: 3.4e-9).
-        residual = integrate::end_residual(arm, e, &u, verification_tol(opts.tol))?;
+        return integrate::end_residual(arm, e, u, verification_tol(opts.tol));
     }
-    // Rows g_d(τ) = Φ(T, τ) b_d(x(τ)) of the switching conditions.
-    let mut rows: Vec<State> = Vec::new();
-    let mut switch_list: Vec<(usize, f64)> = Vec::new();
-    for d in 0..2 {
-        for &tau in u.switches(d) {
-            let k = flows
-                .times
-                .binary_search_by(|b| b.total_cmp(&tau))
-                .expect("switching time is a boundary");
-            rows.push(mat_vec(&suffix[k], &b_of(arm, &flows.states[k], d)));
-            switch_list.push((d, tau));
+    Ok(residual)
+}
+
+/// The switching conditions: rows `g_d(τ) = Φ(T, τ) b_d(x(τ))`, with their `(d, τ)`.
+struct Switchings {
+    rows: Vec<State>,
+    at: Vec<(usize, f64)>,
+    window: f64,
+}
+
+impl Switchings {
+    fn of(arm: &Arm, u: &Relay, flows: &integrate::ArcFlows, suffix: &[Mat4]) -> Self {
+        let mut rows = Vec::new();
+        let mut at = Vec::new();
+        for d in 0..2 {
+            for &tau in u.switches(d) {
+                let k = flows.boundary_index(tau);
+                rows.push(mat_vec(&suffix[k], &b_of(arm, &flows.states[k], d)));
+                at.push((d, tau));
+            }
+        }
+        Self {
+            rows,
+            at,
+            window: near_switch_window(u.t_final()),
         }
     }
-    // Null space of the rows (an SVD of the rows, padded to at least 4, keeps the small
-    // singular values accurate to round-off).
-    let m_rows = rows.len().max(4);
-    let mat = DMatrix::from_fn(m_rows, 4, |i, j| rows.get(i).map_or(0.0, |r| r[j]));
-    let svd = mat.svd(false, true);
-    let v_t = svd.v_t.expect("V requested");
-    let mut order: Vec<usize> = (0..4).collect();
-    order.sort_by(|&a, &b| svd.singular_values[a].total_cmp(&svd.singular_values[b]));
-    let s: Vec<f64> = order.iter().map(|&i| svd.singular_values[i]).collect();
-    let s_max = s[3].max(1e-300);
-    let null_dimension = s.iter().filter(|&&v| v <= 1e-10 * s_max).count().max(1);
-    let null_residual = if rows.is_empty() { 0.0 } else { s[0] / s_max };
-    let conditioning = if null_dimension < 4 {
-        s_max / s[null_dimension].max(1e-300)
-    } else {
-        f64::INFINITY
-    };
-    let basis: Vec<State> = order[..null_dimension]
-        .iter()
-        .map(|&i| std::array::from_fn(|c| v_t[(i, c)]))
-        .collect();
-    // g_d(t) at every sample: Φ(T, t) = suffix[k] Φ(t, b_k)⁻¹.
-    struct Point {
-        t: f64,
-        g: [State; 2],
-        m: [f64; 2],
-        x: State,
-        lam_map: Mat4, // λ(t) = lam_map · λ(T)
+
+    /// Whether `t` lies within the window of a switching of drive `d`.
+    fn near(&self, d: usize, t: f64) -> bool {
+        self.at
+            .iter()
+            .any(|&(sd, st)| sd == d && (st - t).abs() <= self.window)
     }
+}
+
+/// The null space of the switching rows: where λ(T) lies.
+struct NullSpace {
+    /// Orthonormal basis (at least one vector).
+    basis: Vec<State>,
+    /// `s_min / s_max`.
+    residual: f64,
+    /// `s_max / s_next`.
+    conditioning: f64,
+}
+
+impl NullSpace {
+    /// By an SVD of the rows, padded to at least 4, which keeps the small singular values
+    /// accurate to round-off.
+    fn of(rows: &[State]) -> Self {
+        let m_rows = rows.len().max(4);
+        let mat = DMatrix::from_fn(m_rows, 4, |i, j| rows.get(i).map_or(0.0, |r| r[j]));
+        let svd = mat.svd(false, true);
+        let v_t = svd.v_t.expect("V requested");
+        let mut order: Vec<usize> = (0..4).collect();
+        order.sort_by(|&a, &b| svd.singular_values[a].total_cmp(&svd.singular_values[b]));
+        let s: Vec<f64> = order.iter().map(|&i| svd.singular_values[i]).collect();
+        let s_max = s[3].max(1e-300);
+        let dimension = s.iter().filter(|&&v| v <= 1e-10 * s_max).count().max(1);
+        let residual = if rows.is_empty() { 0.0 } else { s[0] / s_max };
+        let conditioning = if dimension < 4 {
+            s_max / s[dimension].max(1e-300)
+        } else {
+            f64::INFINITY
+        };
+        let basis = order[..dimension]
+            .iter()
+            .map(|&i| std::array::from_fn(|c| v_t[(i, c)]))
+            .collect();
+        Self {
+            basis,
+            residual,
+            conditioning,
+        }
+    }
+}
+
+/// One sample of the relay with what the costate side needs there.
+struct Point {
+    t: f64,
+    /// `g_d(t) = Φ(T, t) b_d(x(t))`.
+    g: [State; 2],
+    /// The torques of the arc the sample belongs to.
+    m: [f64; 2],
+    x: State,
+    /// `λ(t) = lam_map · λ(T)`.
+    lam_map: Mat4,
+    /// Whether `t` is within the window of a switching of drive `d`, where the sign of
+    /// `σ_d` is not read.
+    near: [bool; 2],
+}
+
+impl Point {
+    /// `λ(t)` from `λ(T)`.
+    fn lambda(&self, lam_t: &State) -> State {
+        std::array::from_fn(|i| (0..4).map(|j| self.lam_map[i][j] * lam_t[j]).sum())
+    }
+
+    /// `H = λᵀ f` at the sample, from `λ(T)`.
+    fn hamiltonian(&self, arm: &Arm, lam_t: &State) -> f64 {
+        dot(&self.lambda(lam_t), &arm.rhs(&self.x, self.m))
+    }
+}
+
+/// The points of `samples` (those whose `Φ(t, b_k)` is invertible): `Φ(T, t) =
+/// suffix[k] Φ(t, b_k)⁻¹`.
+fn sample_points(
+    arm: &Arm,
+    u: &Relay,
+    flows: &integrate::ArcFlows,
+    samples: &[StmSample],
+    suffix: &[Mat4],
+    switchings: &Switchings,
+) -> Vec<Point> {
     let mut points = Vec::with_capacity(samples.len());
-    for smp in &samples {
+    for smp in samples {
         let StmSample { t, arc, x, phi } = *smp;
         let Some(inv) = invert(&phi) else { continue };
         let phi_t = mat_mul(&suffix[arc], &inv);
-        let g = [
-            mat_vec(&phi_t, &b_of(arm, &x, 0)),
-            mat_vec(&phi_t, &b_of(arm, &x, 1)),
-        ];
-        // λ(t) = Φ(T, t)ᵀ λ(T).
-        let lam_map: Mat4 = transpose(&phi_t);
-        // The torques of the arc the sample belongs to.
         let mid = 0.5 * (flows.times[arc] + flows.times[arc + 1]);
         points.push(Point {
             t,
-            g,
+            g: [
+                mat_vec(&phi_t, &b_of(arm, &x, 0)),
+                mat_vec(&phi_t, &b_of(arm, &x, 1)),
+            ],
             m: u.torque(mid),
             x,
-            lam_map,
+            // λ(t) = Φ(T, t)ᵀ λ(T).
+            lam_map: transpose(&phi_t),
+            near: [switchings.near(0, t), switchings.near(1, t)],
         });
     }
-    let near_switch = |d: usize, t: f64| {
-        let w = near_switch_window(u.t_final());
-        switch_list
-            .iter()
-            .any(|&(sd, st)| sd == d && (st - t).abs() <= w)
-    };
-    // Score of a candidate λ(T): the smallest normalised sign margin of σ_d·M_d.
-    let evaluate = |lam: &State| {
-        let scale = points
-            .iter()
-            .flat_map(|p| [dot(&p.g[0], lam).abs(), dot(&p.g[1], lam).abs()])
-            .fold(0.0f64, f64::max)
-            .max(1e-300);
-        let mut worst = f64::INFINITY;
-        for p in &points {
-            for d in 0..2 {
-                if near_switch(d, p.t) {
-                    continue;
-                }
-                worst = worst.min(dot(&p.g[d], lam) * p.m[d].signum() / scale);
+    points
+}
+
+/// Score of a candidate λ(T): the smallest normalised sign margin of `σ_d·M_d` off the
+/// switching windows, and the σ scale (`max |σ_d|`).
+fn sign_margin(points: &[Point], lam: &State) -> (f64, f64) {
+    let scale = points
+        .iter()
+        .flat_map(|p| [dot(&p.g[0], lam).abs(), dot(&p.g[1], lam).abs()])
+        .fold(0.0f64, f64::max)
+        .max(1e-300);
+    let mut worst = f64::INFINITY;
+    for p in points {
+        for d in 0..2 {
+            if p.near[d] {
+                continue;
             }
+            worst = worst.min(dot(&p.g[d], lam) * p.m[d].signum() / scale);
         }
-        (worst, scale)
-    };
+    }
+    (worst, scale)
+}
+
+/// λ(T) in the null space, normalised so that the larger `max |σ_d|` is 1.
+///
+/// The maximum principle fixes the sign of λ by `H = λᵀf ≥ 0` (`λ₀ ≥ 0`): among the
+/// candidates with `H > 0` (relative to their σ range) the best sign agreement is taken;
+/// only when none has (abnormal, `H ≈ 0`) may agreement alone decide. A plane of
+/// candidates is sampled at 720 angles.
+fn costate_at_end(arm: &Arm, points: &[Point], basis: &[State], opts: &CertifyOptions) -> State {
     let mut candidates: Vec<State> = Vec::new();
     match basis.len() {
         1 => {
@@ -259,20 +374,13 @@ pub fn certify(
             }
         }
     }
-    // The maximum principle fixes the sign of λ by H = λᵀf ≥ 0 (λ₀ ≥ 0): among the
-    // candidates with H > 0 (relative to their σ range) take the best sign agreement;
-    // only when none has (abnormal, H ≈ 0) may agreement alone decide.
-    let h_of = |lam: &State| {
-        let p = points.last().expect("samples");
-        let l: State = std::array::from_fn(|i| (0..4).map(|j| p.lam_map[i][j] * lam[j]).sum());
-        dot(&l, &arm.rhs(&p.x, p.m))
-    };
+    let last = points.last().expect("samples");
     // Each candidate scored once: (λ(T), worst sign margin, σ scale, H).
     let scored: Vec<(State, f64, f64, f64)> = candidates
         .iter()
         .map(|c| {
-            let (worst, scale) = evaluate(c);
-            (*c, worst, scale, h_of(c))
+            let (worst, scale) = sign_margin(points, c);
+            (*c, worst, scale, last.hamiltonian(arm, c))
         })
         .collect();
     let any_positive = scored.iter().any(|s| s.3 > opts.violation_tol * s.2);
@@ -282,40 +390,71 @@ pub fn certify(
         .max_by(|a, b| a.1.total_cmp(&b.1))
         .map(|s| s.0)
         .expect("candidates");
-    let (_, scale) = evaluate(&lam_t);
-    let lam_t: State = lam_t.map(|v| v / scale);
-    let mut out_samples = Vec::with_capacity(points.len());
-    let mut max_abs = [0.0f64; 2];
-    let mut h_end = 0.0;
-    for p in &points {
-        let sigma = [dot(&p.g[0], &lam_t), dot(&p.g[1], &lam_t)];
-        let lam: State = std::array::from_fn(|i| (0..4).map(|j| p.lam_map[i][j] * lam_t[j]).sum());
-        let h = dot(&lam, &arm.rhs(&p.x, p.m));
-        h_end = h;
-        max_abs[0] = max_abs[0].max(sigma[0].abs());
-        max_abs[1] = max_abs[1].max(sigma[1].abs());
-        out_samples.push(CostateSample {
-            t: p.t,
-            sigma,
-            h,
-            m: p.m,
-        });
+    let (_, scale) = sign_margin(points, &lam_t);
+    lam_t.map(|v| v / scale)
+}
+
+/// σ and H along the relay for one λ(T).
+struct Costate {
+    samples: Vec<CostateSample>,
+    /// `max |σ_d|`.
+    max_abs: [f64; 2],
+    /// `H` at T.
+    hamiltonian: f64,
+    /// `max |H(t) − H(T)| / max(|H(T)|, 1)`.
+    drift: f64,
+}
+
+impl Costate {
+    fn along(arm: &Arm, points: &[Point], lam_t: &State) -> Self {
+        let mut samples = Vec::with_capacity(points.len());
+        let mut max_abs = [0.0f64; 2];
+        let mut hamiltonian = 0.0;
+        for p in points {
+            let sigma = [dot(&p.g[0], lam_t), dot(&p.g[1], lam_t)];
+            let h = p.hamiltonian(arm, lam_t);
+            hamiltonian = h;
+            max_abs[0] = max_abs[0].max(sigma[0].abs());
+            max_abs[1] = max_abs[1].max(sigma[1].abs());
+            samples.push(CostateSample {
+                t: p.t,
+                sigma,
+                h,
+                m: p.m,
+            });
+        }
+        let drift = hamiltonian_drift(&samples, hamiltonian);
+        Self {
+            samples,
+            max_abs,
+            hamiltonian,
+            drift,
+        }
     }
-    let hamiltonian = h_end;
-    let h_scale = hamiltonian.abs().max(1.0);
-    let hamiltonian_drift = out_samples
+}
+
+/// `max |H(t) − H(T)| / max(|H(T)|, 1)` over `samples`, `h_end = H(T)`: the constancy of
+/// H, a self-test of a certificate.
+pub(crate) fn hamiltonian_drift(samples: &[CostateSample], h_end: f64) -> f64 {
+    samples
         .iter()
-        .map(|c| (c.h - hamiltonian).abs())
+        .map(|c| (c.h - h_end).abs())
         .fold(0.0, f64::max)
-        / h_scale;
-    let singular: Vec<usize> = (0..2)
-        .filter(|&d| max_abs[d] <= opts.singular_rtol)
-        .collect();
+        / h_end.abs().max(1.0)
+}
+
+/// The largest wrong-sign `|σ_d|` off the switching windows and the singular drives,
+/// and where it is (drive 1 or 2, time).
+fn worst_violation(
+    points: &[Point],
+    samples: &[CostateSample],
+    singular: &[usize],
+) -> (f64, Option<(usize, f64)>) {
     let mut max_violation = 0.0f64;
     let mut violation_at = None;
-    for c in &out_samples {
+    for (p, c) in points.iter().zip(samples) {
         for d in 0..2 {
-            if singular.contains(&d) || near_switch(d, c.t) {
+            if singular.contains(&d) || p.near[d] {
                 continue;
             }
             let wrong = -c.sigma[d] * c.m[d].signum();
@@ -325,58 +464,71 @@ pub fn certify(
             }
         }
     }
-    let mut reason = None;
-    let mut singular_drive = None;
-    let status = if residual > opts.residual_tol {
-        reason = Some(format!(
-            "the control misses its target: max |(3.2)| = {residual:.3e}"
-        ));
-        PmpStatus::NotExtremal
-    } else if null_residual > 1e-6 {
-        reason = Some(format!(
-            "no costate makes every switching function vanish at its switching times (s_min/s_max = {null_residual:.3e})"
-        ));
-        PmpStatus::NotExtremal
-    } else if max_violation > opts.violation_tol {
-        let (d, t) = violation_at.expect("a violation has a place");
-        reason = Some(format!(
-            "σ{d} has the wrong sign at t = {t:.6} (|σ{d}| = {max_violation:.3e} of its range)"
-        ));
-        PmpStatus::NotExtremal
-    } else if hamiltonian < -opts.violation_tol {
-        reason = Some(format!("H = {hamiltonian:.3e} < 0"));
-        PmpStatus::NotExtremal
-    } else if singular.len() == 1 {
-        reason = Some(format!(
-            "σ{} vanishes identically: the maximum principle leaves M{} undetermined",
-            singular[0] + 1,
-            singular[0] + 1
-        ));
-        singular_drive = Some(singular[0] + 1);
-        PmpStatus::Singular
-    } else if singular.len() == 2 {
-        reason = Some("both switching functions vanish identically".into());
-        PmpStatus::NotExtremal
-    } else {
-        PmpStatus::Extremal
-    };
-    let lambda0 = {
-        let p = &points[0];
-        std::array::from_fn(|i| (0..4).map(|j| p.lam_map[i][j] * lam_t[j]).sum())
-    };
-    Ok(Certificate {
-        status,
-        singular_drive,
-        max_violation,
-        violation_at,
-        reason,
-        null_residual,
-        conditioning,
-        null_dimension,
-        hamiltonian,
-        hamiltonian_drift,
-        residual,
-        lambda0,
-        samples: out_samples,
-    })
+    (max_violation, violation_at)
+}
+
+/// The measures a verdict is read from.
+struct Verdict<'a> {
+    residual: f64,
+    null_residual: f64,
+    max_violation: f64,
+    violation_at: Option<(usize, f64)>,
+    hamiltonian: f64,
+    /// Drives (0 or 1) whose σ vanishes identically.
+    singular: &'a [usize],
+}
+
+/// The status, why it is not `extremal`, and the singular drive (1 or 2).
+struct Judged {
+    status: PmpStatus,
+    reason: Option<String>,
+    singular_drive: Option<usize>,
+}
+
+impl Verdict<'_> {
+    /// The first condition that fails names the status.
+    fn judge(&self, opts: &CertifyOptions) -> Judged {
+        let not_extremal = |reason: String| Judged {
+            status: PmpStatus::NotExtremal,
+            reason: Some(reason),
+            singular_drive: None,
+        };
+        let (residual, hamiltonian) = (self.residual, self.hamiltonian);
+        if residual > opts.residual_tol {
+            not_extremal(format!(
+                "the control misses its target: max |(3.2)| = {residual:.3e}"
+            ))
+        } else if self.null_residual > 1e-6 {
+            not_extremal(format!(
+                "no costate makes every switching function vanish at its switching times (s_min/s_max = {:.3e})",
+                self.null_residual
+            ))
+        } else if self.max_violation > opts.violation_tol {
+            let (d, t) = self.violation_at.expect("a violation has a place");
+            not_extremal(format!(
+                "σ{d} has the wrong sign at t = {t:.6} (|σ{d}| = {:.3e} of its range)",
+                self.max_violation
+            ))
+        } else if hamiltonian < -opts.violation_tol {
+            not_extremal(format!("H = {hamiltonian:.3e} < 0"))
+        } else if let [d] = self.singular {
+            Judged {
+                status: PmpStatus::Singular,
+                reason: Some(format!(
+                    "σ{} vanishes identically: the maximum principle leaves M{} undetermined",
+                    d + 1,
+                    d + 1
+                )),
+                singular_drive: Some(d + 1),
+            }
+        } else if self.singular.len() == 2 {
+            not_extremal("both switching functions vanish identically".into())
+        } else {
+            Judged {
+                status: PmpStatus::Extremal,
+                reason: None,
+                singular_drive: None,
+            }
+        }
+    }
 }

@@ -23,7 +23,9 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::certificate::{Certificate, CostateSample, PmpStatus};
+use super::certificate::{
+    Certificate, CostateSample, PmpStatus, hamiltonian_drift, near_switch_window,
+};
 use super::options::OptimumOptions;
 use crate::control::{ArcKind, Control, DriveArc, Piece, Relay, Structure};
 use crate::integrate::dop853::{self, Flow, Options, Rhs};
@@ -376,8 +378,12 @@ impl Rhs<8> for ZFlow<'_> {
 /// What one shooting pass records.
 struct Pass {
     residual: Vec<f64>,
-    samples: Vec<(f64, [f64; 8], [Option<f64>; 2])>,
+    samples: Vec<ShotSample>,
 }
+
+/// One sample of [`shoot`]: time, `(x, λ)`, and the torques (`None` for the singular
+/// drive on its arc).
+type ShotSample = (f64, [f64; 8], [Option<f64>; 2]);
 
 /// Integrates from `(x0, λ(0))` over the arcs of `p`; records the conditions and, when
 /// `dt > 0`, samples at that spacing (and at every arc end).
@@ -1105,126 +1111,35 @@ fn check(
     conditioning: f64,
     switch_residual: f64,
 ) -> Option<SingularSolution> {
-    let verify = verification_tol(opts.tol);
     let t_final = p[4];
     let dt = sample_step(t_final, opts);
-    let pass = shoot(arm, e, shape, p, verify, dt)?;
+    let pass = shoot(arm, e, shape, p, verification_tol(opts.tol), dt)?;
     let residual = max_abs(&pass.residual[..4]);
     let d = shape.d;
     let (te, tx) = (p[5], p[6]);
-    let (before, after) = shape.own(p);
-    let other = shape.other(p);
-    let mut points = Vec::with_capacity(pass.samples.len());
-    let mut torque_range = [f64::INFINITY, f64::NEG_INFINITY];
-    let mut kelley_min = f64::INFINITY;
-    for (t, z, m) in &pass.samples {
-        let rhs = ZFlow::of(arm, shape, *m);
-        let (mm, b, raw) = rhs.torques(z);
-        if m[d].is_none() {
-            // The unsaturated value: a converged singular arc needs no saturation.
-            torque_range[0] = torque_range[0].min(raw);
-            torque_range[1] = torque_range[1].max(raw);
-            kelley_min = kelley_min.min(b);
-        }
-        let sig = [sigma(arm, z, 0), sigma(arm, z, 1)];
-        let x = [z[0], z[1], z[2], z[3]];
-        let lam = [z[4], z[5], z[6], z[7]];
-        points.push((*t, sig, hamiltonian(arm, &x, &lam, &mm), mm, m[d].is_none()));
-    }
-    let scale = points
-        .iter()
-        .flat_map(|p| [p.1[0].abs(), p.1[1].abs()])
-        .fold(0.0f64, f64::max)
-        .max(1e-300);
-    let w = 1e-9 + 1e-6 * t_final;
-    let near = |dr: usize, t: f64| {
-        let list: Vec<f64> = if dr == d {
-            before
-                .iter()
-                .chain(after)
-                .copied()
-                .chain([te, tx])
-                .collect()
-        } else {
-            other.to_vec()
-        };
-        list.iter().any(|&s| (s - t).abs() <= w)
+    let along = Along::of(arm, shape, &pass.samples);
+    let signs = SignScan::of(&along, &SwitchWindows::of(shape, p), d);
+    let hamiltonian_end = signs.samples.last().map_or(0.0, |s| s.h);
+    let hamiltonian_drift = hamiltonian_drift(&signs.samples, hamiltonian_end);
+    let kelley_n = along.kelley_min / along.scale;
+    let verdict = SingularVerdict {
+        d,
+        residual,
+        max_violation: signs.max_violation,
+        violation_at: signs.violation_at,
+        torque_range: along.torque_range,
+        limit: shape.limits[d],
+        kelley_n,
+        sing_sigma: signs.sing_sigma,
+        hamiltonian_end,
+        hamiltonian_drift,
     };
-    let mut max_violation = 0.0f64;
-    let mut violation_at = None;
-    let mut sing_sigma = 0.0f64;
-    let mut samples = Vec::with_capacity(points.len());
-    for &(t, sig, h, mm, on_arc) in &points {
-        let sig_n = [sig[0] / scale, sig[1] / scale];
-        for dr in 0..2 {
-            if near(dr, t) {
-                continue;
-            }
-            if dr == d && on_arc {
-                sing_sigma = sing_sigma.max(sig_n[dr].abs());
-                continue;
-            }
-            let wrong = -sig_n[dr] * mm[dr].signum();
-            if wrong > max_violation {
-                max_violation = wrong;
-                violation_at = Some((dr + 1, t));
-            }
-        }
-        samples.push(CostateSample {
-            t,
-            sigma: sig_n,
-            h: h / scale,
-            m: mm,
-        });
-    }
-    let hamiltonian_end = samples.last().map_or(0.0, |s| s.h);
-    let hamiltonian_drift = samples
-        .iter()
-        .map(|s| (s.h - hamiltonian_end).abs())
-        .fold(0.0, f64::max)
-        / hamiltonian_end.abs().max(1.0);
-    let lim = shape.limits[d];
-    let kelley_n = kelley_min / scale;
-    let vt = opts.certify.violation_tol;
-    let mut reason = None;
-    let status = if residual > opts.residual_tol {
-        reason = Some(format!("misses its target: max |(3.2)| = {residual:.3e}"));
-        PmpStatus::NotExtremal
-    } else if max_violation > vt {
-        let (dr, t) = violation_at.expect("a violation has a place");
-        reason = Some(format!("σ{dr} has the wrong sign at t = {t:.6}"));
-        PmpStatus::NotExtremal
-    } else if torque_range[0] < -lim * (1.0 + 1e-9) || torque_range[1] > lim * (1.0 + 1e-9) {
-        reason = Some(format!(
-            "the singular torque of M{} leaves [−{lim}, {lim}]: [{:.4}, {:.4}]",
-            d + 1,
-            torque_range[0],
-            torque_range[1]
-        ));
-        PmpStatus::NotExtremal
-    } else if kelley_n.is_nan() || kelley_n < 0.0 {
-        reason = Some(format!(
-            "the generalised Legendre–Clebsch condition fails: ∂σ''/∂M = {kelley_n:.3e} < 0"
-        ));
-        PmpStatus::NotExtremal
-    } else if sing_sigma > 1e-6
-        || hamiltonian_drift > 1e-6
-        || hamiltonian_end.is_nan()
-        || hamiltonian_end <= 0.0
-    {
-        reason = Some(format!(
-            "σ{} drifts off zero on its singular arc ({sing_sigma:.1e}) or H is not constant and positive ({hamiltonian_drift:.1e})",
-            d + 1
-        ));
-        PmpStatus::NotExtremal
-    } else {
-        PmpStatus::Extremal
-    };
+    let (status, reason) = verdict.judge(opts.residual_tol, opts.certify.violation_tol);
     let certificate = Certificate {
         status,
         singular_drive: None,
-        max_violation,
-        violation_at,
+        max_violation: signs.max_violation,
+        violation_at: signs.violation_at,
         reason,
         null_residual: switch_residual,
         conditioning,
@@ -1232,12 +1147,13 @@ fn check(
         hamiltonian: hamiltonian_end,
         hamiltonian_drift,
         residual,
-        lambda0: [p[0], p[1], p[2], p[3]].map(|v| v / scale),
-        samples,
+        lambda0: [p[0], p[1], p[2], p[3]].map(|v| v / along.scale),
+        samples: signs.samples,
     };
+    let (before, after) = shape.own(p);
     let mut switches = [Vec::new(), Vec::new()];
     switches[d] = before.iter().chain(after).copied().collect();
-    switches[1 - d] = other.to_vec();
+    switches[1 - d] = shape.other(p).to_vec();
     Some(SingularSolution {
         control: SingularControl {
             limits: shape.limits,
@@ -1249,7 +1165,7 @@ fn check(
                 t_exit: tx,
                 sign_before: shape.entry_sign(),
                 sign_after: shape.exit_sign,
-                torque_range,
+                torque_range: along.torque_range,
                 kelley_min: kelley_n,
             },
             t_final,
@@ -1259,6 +1175,182 @@ fn check(
         certificate,
         iterations,
     })
+}
+
+/// One sample of a shot: time, `(σ1, σ2)`, `H`, the torques, and whether it lies on the
+/// singular arc.
+type ShotPoint = (f64, [f64; 2], f64, [f64; 2], bool);
+
+/// What the check reads off the samples of a shot.
+struct Along {
+    points: Vec<ShotPoint>,
+    /// The singular torque's range on the arc (unsaturated: a converged arc needs no
+    /// saturation).
+    torque_range: [f64; 2],
+    /// The smallest `∂σ''/∂M` on the arc (unnormalised).
+    kelley_min: f64,
+    /// `max |σ_d|` over the shot.
+    scale: f64,
+}
+
+impl Along {
+    fn of(arm: &Arm, shape: &Shape, samples: &[ShotSample]) -> Self {
+        let d = shape.d;
+        let mut points = Vec::with_capacity(samples.len());
+        let mut torque_range = [f64::INFINITY, f64::NEG_INFINITY];
+        let mut kelley_min = f64::INFINITY;
+        for (t, z, m) in samples {
+            let rhs = ZFlow::of(arm, shape, *m);
+            let (mm, b, raw) = rhs.torques(z);
+            if m[d].is_none() {
+                torque_range[0] = torque_range[0].min(raw);
+                torque_range[1] = torque_range[1].max(raw);
+                kelley_min = kelley_min.min(b);
+            }
+            let sig = [sigma(arm, z, 0), sigma(arm, z, 1)];
+            let x = [z[0], z[1], z[2], z[3]];
+            let lam = [z[4], z[5], z[6], z[7]];
+            points.push((*t, sig, hamiltonian(arm, &x, &lam, &mm), mm, m[d].is_none()));
+        }
+        let scale = points
+            .iter()
+            .flat_map(|p| [p.1[0].abs(), p.1[1].abs()])
+            .fold(0.0f64, f64::max)
+            .max(1e-300);
+        Self {
+            points,
+            torque_range,
+            kelley_min,
+            scale,
+        }
+    }
+}
+
+/// The switching instants of each drive (the singular drive's with the arc's entry and
+/// exit), and the window around them inside which σ's sign is not read.
+struct SwitchWindows {
+    at: [Vec<f64>; 2],
+    width: f64,
+}
+
+impl SwitchWindows {
+    fn of(shape: &Shape, p: &[f64]) -> Self {
+        let d = shape.d;
+        let (before, after) = shape.own(p);
+        let mut at = [Vec::new(), Vec::new()];
+        at[d] = before
+            .iter()
+            .chain(after)
+            .copied()
+            .chain([p[5], p[6]])
+            .collect();
+        at[1 - d] = shape.other(p).to_vec();
+        Self {
+            at,
+            width: near_switch_window(p[4]),
+        }
+    }
+
+    fn near(&self, d: usize, t: f64) -> bool {
+        self.at[d].iter().any(|&s| (s - t).abs() <= self.width)
+    }
+}
+
+/// The normalised costate samples of a shot and its sign checks.
+struct SignScan {
+    samples: Vec<CostateSample>,
+    /// The largest wrong-sign `|σ|` off the arc and the windows, and where.
+    max_violation: f64,
+    violation_at: Option<(usize, f64)>,
+    /// `max |σ_d|` on the singular arc, off the windows.
+    sing_sigma: f64,
+}
+
+impl SignScan {
+    fn of(along: &Along, windows: &SwitchWindows, d: usize) -> Self {
+        let scale = along.scale;
+        let mut max_violation = 0.0f64;
+        let mut violation_at = None;
+        let mut sing_sigma = 0.0f64;
+        let mut samples = Vec::with_capacity(along.points.len());
+        for &(t, sig, h, mm, on_arc) in &along.points {
+            let sig_n = [sig[0] / scale, sig[1] / scale];
+            for dr in 0..2 {
+                if windows.near(dr, t) {
+                    continue;
+                }
+                if dr == d && on_arc {
+                    sing_sigma = sing_sigma.max(sig_n[dr].abs());
+                    continue;
+                }
+                let wrong = -sig_n[dr] * mm[dr].signum();
+                if wrong > max_violation {
+                    max_violation = wrong;
+                    violation_at = Some((dr + 1, t));
+                }
+            }
+            samples.push(CostateSample {
+                t,
+                sigma: sig_n,
+                h: h / scale,
+                m: mm,
+            });
+        }
+        Self {
+            samples,
+            max_violation,
+            violation_at,
+            sing_sigma,
+        }
+    }
+}
+
+/// The measures the verdict on a singular extremal is read from.
+struct SingularVerdict {
+    /// The singular drive (0 or 1).
+    d: usize,
+    residual: f64,
+    max_violation: f64,
+    violation_at: Option<(usize, f64)>,
+    torque_range: [f64; 2],
+    limit: f64,
+    /// `∂σ''/∂M` at its smallest, normalised.
+    kelley_n: f64,
+    sing_sigma: f64,
+    hamiltonian_end: f64,
+    hamiltonian_drift: f64,
+}
+
+impl SingularVerdict {
+    /// The status and, where it is not `extremal`, why: the first condition that fails.
+    fn judge(&self, residual_tol: f64, violation_tol: f64) -> (PmpStatus, Option<String>) {
+        let (d, lim, [lo, hi]) = (self.d + 1, self.limit, self.torque_range);
+        let (residual, kelley_n) = (self.residual, self.kelley_n);
+        let (sing_sigma, drift, h) = (
+            self.sing_sigma,
+            self.hamiltonian_drift,
+            self.hamiltonian_end,
+        );
+        let reason = if residual > residual_tol {
+            format!("misses its target: max |(3.2)| = {residual:.3e}")
+        } else if self.max_violation > violation_tol {
+            let (dr, t) = self.violation_at.expect("a violation has a place");
+            format!("σ{dr} has the wrong sign at t = {t:.6}")
+        } else if lo < -lim * (1.0 + 1e-9) || hi > lim * (1.0 + 1e-9) {
+            format!("the singular torque of M{d} leaves [−{lim}, {lim}]: [{lo:.4}, {hi:.4}]")
+        } else if kelley_n.is_nan() || kelley_n < 0.0 {
+            format!(
+                "the generalised Legendre–Clebsch condition fails: ∂σ''/∂M = {kelley_n:.3e} < 0"
+            )
+        } else if sing_sigma > 1e-6 || drift > 1e-6 || h.is_nan() || h <= 0.0 {
+            format!(
+                "σ{d} drifts off zero on its singular arc ({sing_sigma:.1e}) or H is not constant and positive ({drift:.1e})"
+            )
+        } else {
+            return (PmpStatus::Extremal, None);
+        };
+        (PmpStatus::NotExtremal, Some(reason))
+    }
 }
 
 #[cfg(test)]

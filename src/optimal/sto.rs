@@ -699,28 +699,8 @@ fn search_from(
     let settled = |o: &Optimum| o.settled(opts);
     let (mut needles, mut tried) = (0, 0);
     loop {
-        let (found, it) = optimise_structure(arm, e, point, opts)?;
+        let (found, it) = optimise_pruned(arm, e, point, opts, aim)?;
         iterations += it;
-        // Arcs far shorter than the motion that cost nothing to drop are round-off; the
-        // structure is optimised again only where one is dropped (without one, pruning
-        // only round-trips the durations through switching times: the same point up to
-        // the last bits, whose optimisation repeats this one).
-        let mut found = found;
-        let short = 1e-6 * found.t_final();
-        if found.d.iter().flatten().any(|&v| v <= short)
-            && let Ok((p, jp)) = restore(
-                arm,
-                e,
-                &without_short_arcs(&found, short),
-                opts.tol,
-                aim,
-                &[],
-                15,
-            )
-            && p.t_final() <= found.t_final() + 1e-10
-        {
-            found = optimise_structure(arm, e, (p, jp), opts)?.0;
-        }
         let candidate = finish(normalized(&found.relay()), needles, iterations)?;
         let gain = best.as_ref().map_or(start.t_final(), |b| b.t_final) - candidate.t_final;
         let missed = candidate.residual;
@@ -748,29 +728,7 @@ fn search_from(
         }
         if settled(best) || needles >= limits.needles || negligible {
             if !settled(best) {
-                let (d, t) = best.certificate.violation_at.unwrap_or((0, 0.0));
-                let (short, note) = match (negligible, usable) {
-                    (false, _) => (
-                        ShortReason::MaxNeedles,
-                        format!("stopped after {needles} needles"),
-                    ),
-                    (true, true) => (
-                        ShortReason::NegligibleGain,
-                        format!(
-                            "stopped: the last needle gained {gain:.1e} in T; remaining violation {:.1e} of σ{d} near t = {t:.4} \
-                             (switchings bunching up there suggest a singular arc, which relay controls only approach)",
-                            best.certificate.max_violation
-                        ),
-                    ),
-                    (true, false) => (
-                        ShortReason::NeedleInfeasible,
-                        format!(
-                            "stopped: the optimum after the last needle misses the target by {missed:.1e}, \
-                             restored at the verification tolerance too; remaining violation {:.1e} of σ{d} near t = {t:.4}",
-                            best.certificate.max_violation
-                        ),
-                    ),
-                };
+                let (short, note) = why_stopped(best, needles, negligible, usable, gain, missed);
                 (best.short, best.note) = (Some(short), Some(note));
             }
             break;
@@ -791,17 +749,7 @@ fn search_from(
             best.note = Some(format!("stopped: more than {} switchings", limits.switches));
             break;
         }
-        let mut next = None;
-        for width in [1e-3, 1e-4, 1e-5] {
-            let (dur, needle) = with_needle(&best.control, drive - 1, t, width * best.t_final);
-            // Restore with the needle's width held, so that feasibility is not bought by
-            // undoing it; the optimisation then grows or drops it.
-            if let Ok(p) = restore(arm, e, &dur, opts.tol, aim, &[needle], 15) {
-                next = Some(p);
-                break;
-            }
-        }
-        let Some(p) = next else {
+        let Some(p) = needled(arm, e, best, drive - 1, t, opts.tol, aim) else {
             best.short = Some(ShortReason::NeedleInfeasible);
             best.note = Some("stopped: no needle could be inserted feasibly".into());
             break;
@@ -816,6 +764,91 @@ fn search_from(
     }
     best.second_order = second_order_of(arm, e, &best, opts)?;
     Ok(best)
+}
+
+/// [`optimise_structure`] from `point`, and again without the arcs it leaves far shorter
+/// than the motion where dropping them costs nothing (they are round-off). Without such an
+/// arc the structure is not optimised again: pruning only round-trips the durations
+/// through switching times, the same point up to the last bits.
+fn optimise_pruned(
+    arm: &Arm,
+    e: &Endpoints,
+    point: (Durations, DMatrix<f64>),
+    opts: &OptimumOptions,
+    aim: f64,
+) -> Result<(Durations, usize), OptimumFailure> {
+    let (found, it) = optimise_structure(arm, e, point, opts)?;
+    let short = 1e-6 * found.t_final();
+    if found.d.iter().flatten().any(|&v| v <= short)
+        && let Ok((p, jp)) = restore(
+            arm,
+            e,
+            &without_short_arcs(&found, short),
+            opts.tol,
+            aim,
+            &[],
+            15,
+        )
+        && p.t_final() <= found.t_final() + 1e-10
+    {
+        return Ok((optimise_structure(arm, e, (p, jp), opts)?.0, it));
+    }
+    Ok((found, it))
+}
+
+/// Why the needle search of [`search_from`] ended at `best` short of a certified
+/// extremal, after `needles` needles: the last one bought (next to) nothing
+/// (`negligible`, by `gain`), with a usable optimum or one that `missed` the target; or
+/// the needles ran out.
+fn why_stopped(
+    best: &Optimum,
+    needles: usize,
+    negligible: bool,
+    usable: bool,
+    gain: f64,
+    missed: f64,
+) -> (ShortReason, String) {
+    let (d, t) = best.certificate.violation_at.unwrap_or((0, 0.0));
+    let violation = best.certificate.max_violation;
+    match (negligible, usable) {
+        (false, _) => (
+            ShortReason::MaxNeedles,
+            format!("stopped after {needles} needles"),
+        ),
+        (true, true) => (
+            ShortReason::NegligibleGain,
+            format!(
+                "stopped: the last needle gained {gain:.1e} in T; remaining violation {violation:.1e} of σ{d} near t = {t:.4} \
+                 (switchings bunching up there suggest a singular arc, which relay controls only approach)"
+            ),
+        ),
+        (true, false) => (
+            ShortReason::NeedleInfeasible,
+            format!(
+                "stopped: the optimum after the last needle misses the target by {missed:.1e}, \
+                 restored at the verification tolerance too; remaining violation {violation:.1e} of σ{d} near t = {t:.4}"
+            ),
+        ),
+    }
+}
+
+/// `best`'s control with a needle of drive `drive` (0 or 1) at `t`, restored to the end
+/// conditions: of width 1e-3·T, else 1e-4·T, else 1e-5·T. The needle's width is held in
+/// the restoration, so that feasibility is not bought by undoing it; the optimisation
+/// then grows or drops it.
+fn needled(
+    arm: &Arm,
+    e: &Endpoints,
+    best: &Optimum,
+    drive: usize,
+    t: f64,
+    tol: Tolerance,
+    aim: f64,
+) -> Option<(Durations, DMatrix<f64>)> {
+    [1e-3, 1e-4, 1e-5].into_iter().find_map(|width| {
+        let (dur, needle) = with_needle(&best.control, drive, t, width * best.t_final);
+        restore(arm, e, &dur, tol, aim, &[needle], 15).ok()
+    })
 }
 
 /// The second-order verdict on `best`: tested for certified bang-bang optima.

@@ -260,6 +260,128 @@ fn levenberg_marquardt(
 /// iterate is taken to converge to it ([`solve_unless_near`]).
 pub const NEAR_KNOWN_ROOT: f64 = 1e-4;
 
+/// How an iterate's residual was evaluated: loosely, at the solve tolerance, or at the
+/// verification tolerance (the re-simulation that certifies a solution).
+#[derive(Clone, Copy, PartialEq, PartialOrd)]
+enum Level {
+    Loose,
+    Solve,
+    Verified,
+}
+
+/// The integration tolerances of [`lm_run`]. Far from the root the integration runs
+/// looser (1e-6 above a residual of 1e-2, 1e-7 above 1e-3, 1e-9 above 1e-5, never looser
+/// than asked). Near the root a point is evaluated (state only, the Jacobian kept) at the
+/// solve tolerance and the next one at the verification tolerance: that last evaluation
+/// is the re-simulation that certifies the solution, and convergence is judged on it
+/// alone.
+struct Ladder {
+    loosest: Tolerance,
+    looser: Tolerance,
+    loose: Tolerance,
+    solve: Tolerance,
+    verify: Tolerance,
+}
+
+impl Ladder {
+    fn new(tol: Tolerance) -> Self {
+        Self {
+            loosest: tol.at_least(1e-6),
+            looser: tol.at_least(1e-7),
+            loose: tol.at_least(1e-9),
+            solve: tol,
+            verify: verification_tol(tol),
+        }
+    }
+
+    /// The tolerance of a full evaluation (state and tangents) of a step from a point
+    /// with residual `res` (above 1e-5).
+    fn far(&self, res: f64) -> Tolerance {
+        if res > 1e-2 {
+            self.loosest
+        } else if res > 1e-3 {
+            self.looser
+        } else {
+            self.loose
+        }
+    }
+}
+
+/// The first evaluation of [`lm_run`] at `p`: a seed's own linearization gives it without
+/// an integration (its end state was verified).
+fn first_eval(
+    arm: &Arm,
+    e: &Endpoints,
+    mode: Mode,
+    p: &Vector3<f64>,
+    known: Option<&Linearization>,
+    ladder: &Ladder,
+) -> Result<(Eval, Level), IntegrationError> {
+    let target = e.x_target();
+    Ok(match known {
+        Some(lin) if unknowns_of(mode.kind, &lin.times) == *p => (
+            Eval {
+                r: residual_vec(&lin.x_final, &target),
+                jac: lin.jac,
+                x_final: lin.x_final,
+            },
+            Level::Verified,
+        ),
+        _ => (
+            evaluate(arm, e.x0(), &target, mode, p, ladder.loosest)?,
+            Level::Loose,
+        ),
+    })
+}
+
+/// Whether `p`, on an active bound, is stationary there (projected gradient `g` ≈ 0): no
+/// root of this mode nearby.
+fn stationary_on_bound(kind: OneSwitch, p: &Vector3<f64>, g: &Vector3<f64>) -> bool {
+    if on_bound(kind, p).is_none() {
+        return false;
+    }
+    let eps = 1e-7 * (1.0 + p.norm()) / g.amax().max(1e-300);
+    let mut q = p - eps * g;
+    project(kind, &mut q);
+    (q - p).norm() <= 1e-3 * eps * g.norm()
+}
+
+/// The Levenberg–Marquardt step `−(JᵀJ + μ I)⁻¹ Jᵀr` with `μ = max(m, 1e-15·scale)`;
+/// `None` where the damped matrix is not positive definite.
+fn damped_step(jtj: &Matrix3<f64>, g: &Vector3<f64>, m: f64, scale: f64) -> Option<Vector3<f64>> {
+    let mut a = *jtj;
+    for k in 0..3 {
+        a[(k, k)] += m.max(1e-15 * scale);
+    }
+    a.cholesky().map(|ch| -ch.solve(g))
+}
+
+/// The evaluation of a trial point from an iterate with residual `res` and evaluation
+/// `ev`: near the root the state alone, with the current Jacobian, at the verification
+/// tolerance; farther out state and tangents, loosely.
+fn evaluate_trial(
+    arm: &Arm,
+    e: &Endpoints,
+    mode: Mode,
+    trial: &Vector3<f64>,
+    ev: &Eval,
+    res: f64,
+    ladder: &Ladder,
+) -> Result<(Eval, Level), IntegrationError> {
+    let (x0, target) = (e.x0(), e.x_target());
+    Ok(if res <= 1e-5 {
+        (
+            evaluate_state(arm, x0, &target, mode, trial, ev, ladder.verify)?,
+            Level::Verified,
+        )
+    } else {
+        (
+            evaluate(arm, x0, &target, mode, trial, ladder.far(res))?,
+            Level::Loose,
+        )
+    })
+}
+
 /// [`levenberg_marquardt`], left with `Ok(Err(a))` at the first accepted iterate `p`
 /// (the unknowns of (3.2)) for which `abandon(p)` is `Some(a)`.
 fn lm_run<A>(
@@ -271,41 +393,11 @@ fn lm_run<A>(
     opts: &SolverOptions,
     abandon: impl Fn(&Vector3<f64>) -> Option<A>,
 ) -> Result<Result<Converged, A>, SolveFailure> {
-    let x0 = e.x0();
-    let target = e.x_target();
     let kind = mode.kind;
     let mut p = unknowns_of(kind, &guess);
     project(kind, &mut p);
-    // Far from the root the integration runs looser (1e-6 above a residual of 1e-2, 1e-7
-    // above 1e-3, 1e-9 above 1e-5, never looser than asked). Near the root a point is evaluated (state
-    // only, the Jacobian kept) at the solve tolerance and the next one at the
-    // verification tolerance: that last evaluation is the re-simulation that certifies
-    // the solution, and convergence is judged on it alone.
-    let (loosest, looser, loose) = (
-        opts.tol.at_least(1e-6),
-        opts.tol.at_least(1e-7),
-        opts.tol.at_least(1e-9),
-    );
-    let verify_tol = verification_tol(opts.tol);
-    #[derive(Clone, Copy, PartialEq, PartialOrd)]
-    enum Level {
-        Loose,
-        Solve,
-        Verified,
-    }
-    // A seed's own linearization gives the first residual without an integration (its
-    // end state was verified).
-    let (mut ev, mut level) = match known {
-        Some(lin) if unknowns_of(kind, &lin.times) == p => (
-            Eval {
-                r: residual_vec(&lin.x_final, &target),
-                jac: lin.jac,
-                x_final: lin.x_final,
-            },
-            Level::Verified,
-        ),
-        _ => (evaluate(arm, x0, &target, mode, &p, loosest)?, Level::Loose),
-    };
+    let ladder = Ladder::new(opts.tol);
+    let (mut ev, mut level) = first_eval(arm, e, mode, &p, known, &ladder)?;
     let mut cost = sum_sq(&ev.r);
     let mut mu: Option<f64> = None;
     let mut nu: f64 = 2.0;
@@ -320,16 +412,16 @@ fn lm_run<A>(
         }
         // Sharpen the current point before the final steps.
         let sharpen = if res <= aim {
-            Some(verify_tol)
+            Some(ladder.verify)
         } else if res <= 1e-5 && level == Level::Loose {
-            Some(opts.tol)
+            Some(ladder.solve)
         } else {
             None
         };
         if let Some(tol) = sharpen {
-            ev = evaluate_state(arm, x0, &target, mode, &p, &ev, tol)?;
+            ev = evaluate_state(arm, e.x0(), &e.x_target(), mode, &p, &ev, tol)?;
             cost = sum_sq(&ev.r);
-            level = if tol == verify_tol {
+            level = if tol == ladder.verify {
                 Level::Verified
             } else {
                 Level::Solve
@@ -347,27 +439,14 @@ fn lm_run<A>(
         let jtj: Matrix3<f64> = j.transpose() * j;
         let g: Vector3<f64> = j.transpose() * rv;
         let scale = jtj.diagonal().max().max(1e-300);
-        // Stationary on an active bound (projected gradient ≈ 0): no root of this mode here.
-        if on_bound(kind, &p).is_some() && res > opts.residual_tol {
-            let eps = 1e-7 * (1.0 + p.norm()) / g.amax().max(1e-300);
-            let mut q = p - eps * g;
-            project(kind, &mut q);
-            if (q - p).norm() <= 1e-3 * eps * g.norm() {
-                return stop(kind, &p, &ev, iter, opts).map(Ok);
-            }
+        if res > opts.residual_tol && stationary_on_bound(kind, &p, &g) {
+            return stop(kind, &p, &ev, iter, opts).map(Ok);
         }
         let m = *mu.get_or_insert(1e-8 * scale);
-        let mut a = jtj;
-        for k in 0..3 {
-            a[(k, k)] += m.max(1e-15 * scale);
-        }
-        let step = match a.cholesky() {
-            Some(ch) => -ch.solve(&g),
-            None => {
-                mu = Some(m * nu.max(10.0));
-                nu *= 2.0;
-                continue;
-            }
+        let Some(step) = damped_step(&jtj, &g, m, scale) else {
+            mu = Some(m * nu.max(10.0));
+            nu *= 2.0;
+            continue;
         };
         let mut trial = p + step;
         project(kind, &mut trial);
@@ -375,24 +454,7 @@ fn lm_run<A>(
         if moved <= 1e-15 * (1.0 + p.norm()) {
             return stop(kind, &p, &ev, iter, opts).map(Ok);
         }
-        // Near the root the state alone, with the current Jacobian, at the verification
-        // tolerance; farther out state and tangents, loosely.
-        let near = res <= 1e-5;
-        let (ev_new, trial_level) = if near {
-            (
-                evaluate_state(arm, x0, &target, mode, &trial, &ev, verify_tol)?,
-                Level::Verified,
-            )
-        } else {
-            let tol = if res > 1e-2 {
-                loosest
-            } else if res > 1e-3 {
-                looser
-            } else {
-                loose
-            };
-            (evaluate(arm, x0, &target, mode, &trial, tol)?, Level::Loose)
-        };
+        let (ev_new, trial_level) = evaluate_trial(arm, e, mode, &trial, &ev, res, &ladder)?;
         let cost_new = sum_sq(&ev_new.r);
         let d = trial - p;
         let predicted = -(2.0 * g.dot(&d) + (j * d).norm_squared());
