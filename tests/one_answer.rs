@@ -461,3 +461,61 @@ fn mirroring_half_the_grid_changes_nothing() {
         );
     }
 }
+
+/// The optimal sweep and `solve --optimal` at `targets` in a pool of `threads` threads:
+/// the `Debug` text of every point, of the tree values and of every answer, and the
+/// most switchings of an optimum among them.
+fn optimal_on_threads(
+    threads: usize,
+    problem: &Problem,
+    targets: &[[f64; 2]],
+) -> (Vec<String>, usize) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let sw = problem.sweep_optimal(&Silent).unwrap().sweep;
+        let answers: Vec<_> = targets
+            .iter()
+            .map(|&t| problem.solve_optimal(t).unwrap())
+            .collect();
+        let mut text: Vec<String> = sw.points.iter().map(|p| format!("{p:?}")).collect();
+        text.push(format!("{:?}", sw.tree_values));
+        text.extend(answers.iter().map(|a| format!("{a:?}")));
+        let analyses = sw
+            .points
+            .iter()
+            .filter_map(|p| p.optimal.as_deref())
+            .chain(answers.iter().filter_map(|a| a.analysis.as_ref()));
+        let most = analyses
+            .filter_map(|a| a.optimum.as_ref().ok())
+            .map(|o| o.switch_counts().iter().sum::<usize>())
+            .max()
+            .unwrap_or(0);
+        (text, most)
+    })
+}
+
+#[test]
+fn the_optimal_answers_do_not_depend_on_the_thread_count() {
+    // Every field of every point (its `Debug` text: the sign of a zero and the notes'
+    // numbers included) on 1, 2 and 3 threads: the map's branches, the sweep's tree, the
+    // analyses and the reduced Hessian's shifted Jacobians all run in parallel, each
+    // integration on the step budget its sequential order gives it.
+    let arm = Arm::paper().with_l(0.5).unwrap();
+    let problem = Problem::builder().arm(arm).grid(21).build().unwrap();
+    // Off the grid: the paper's target, and two where the optimum is a relay on an arc
+    // of order 2 of M2 (11 and 54 switchings on this 21×21 lattice).
+    let targets = [[1.0, 2.0], [-1.884956, -5.026548], [-5.864306, -2.722714]];
+    let (one, most) = optimal_on_threads(1, &problem, &targets);
+    // Not vacuous: relays of many switchings, whose shifted Jacobians run in parallel.
+    assert!(most >= 50, "at most {most} switchings");
+    for threads in [2, 3] {
+        let (other, _) = optimal_on_threads(threads, &problem, &targets);
+        assert_eq!(one.len(), other.len());
+        for (k, (a, b)) in one.iter().zip(&other).enumerate() {
+            assert_eq!(a, b, "{threads} threads, item {k}");
+        }
+    }
+}
