@@ -402,6 +402,11 @@ fn finish(
     })
 }
 
+/// The Euclidean distance of two points of a plane.
+fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
 /// `> 0` outside the box `start + [−E, E]²`, `≤ 0` inside.
 pub fn outside(phi: [f64; 2], start: [f64; 2], e: f64) -> f64 {
     ((phi[0] - start[0]).abs() - e).max((phi[1] - start[1]).abs() - e)
@@ -427,7 +432,6 @@ pub fn trace_branch(
     };
     let mut points = vec![origin];
     let aim = 0.75 * opts.max_spacing;
-    let dist = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
     let failed = |points: Vec<BoundaryPoint>, t_fixed: f64, err: BoundaryFailure| {
         failed_branch(mode, points, t_fixed, err, None)
     };
@@ -435,8 +439,8 @@ pub fn trace_branch(
     let mut t2 = 0.05;
     let first = loop {
         match solve_point(arm, start, mode, t2, t2, opts) {
-            Ok(p) if dist(p.phi, start) <= opts.max_spacing => break p,
-            Ok(p) => t2 *= 0.9 * aim / dist(p.phi, start),
+            Ok(p) if distance(p.phi, start) <= opts.max_spacing => break p,
+            Ok(p) => t2 *= 0.9 * aim / distance(p.phi, start),
             Err(err) => {
                 t2 *= 0.5;
                 if t2 < 1e-9 {
@@ -458,7 +462,7 @@ pub fn trace_branch(
     }
     points.push(first);
     // Step length in the (t1, t2) plane.
-    let h = (first.t_solved.hypot(first.t_fixed)) * aim / dist(first.phi, start).max(1e-300);
+    let h = (first.t_solved.hypot(first.t_fixed)) * aim / distance(first.phi, start).max(1e-300);
     to_the_edge(arm, start, mode, points, h, opts)
 }
 
@@ -551,7 +555,7 @@ pub fn extend_branch(arm: &Arm, start: [f64; 2], branch: &Branch, opts: &TraceOp
         };
     }
     // As `continue_branch` goes on after a point that does not stop it.
-    let d = (r.beyond.phi[0] - last.phi[0]).hypot(r.beyond.phi[1] - last.phi[1]);
+    let d = distance(r.beyond.phi, last.phi);
     let h = r.h * (0.75 * opts.max_spacing / d.max(1e-300)).clamp(0.5, 2.0);
     points.push(r.beyond);
     to_the_edge(arm, start, branch.mode, points, h, opts)
@@ -597,7 +601,6 @@ fn continue_branch(
     mut stop: impl FnMut(&BoundaryPoint) -> bool,
 ) -> Result<(BoundaryPoint, f64), (f64, BoundaryFailure)> {
     let aim = 0.75 * spacing;
-    let dist = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
     loop {
         let n = points.len();
         if n > MAX_BRANCH_POINTS {
@@ -629,7 +632,7 @@ fn continue_branch(
                 continue;
             }
         };
-        let d = dist(p.phi, p1.phi);
+        let d = distance(p.phi, p1.phi);
         if d > spacing {
             h *= 0.9 * aim / d;
             continue;
@@ -655,8 +658,7 @@ fn curved_offset(
 ) -> f64 {
     let pt = |p: BoundaryPoint| [p.t_solved, p.t_fixed];
     let (a, b, c) = (pt(a), pt(b), pt(c));
-    let d1 = (b[0] - a[0]).hypot(b[1] - a[1]);
-    let d2 = (c[0] - b[0]).hypot(c[1] - b[1]);
+    let (d1, d2) = (distance(b, a), distance(c, b));
     if !(d1 > 0.0 && d2 > 0.0) {
         return 0.0;
     }
@@ -721,9 +723,7 @@ pub fn excursion(
     let (p0, p1) = (branch.points[n - 3], branch.points[n - 2]);
     let mut points = vec![p0, p1];
     let chord = (p1.t_solved - p0.t_solved).hypot(p1.t_fixed - p0.t_fixed);
-    let step = (p1.phi[0] - p0.phi[0])
-        .hypot(p1.phi[1] - p0.phi[1])
-        .max(1e-12);
+    let step = distance(p1.phi, p0.phi).max(1e-12);
     let h = chord * GUARD_SPACING / step * 0.75;
     let (mut back, mut left) = (false, false);
     let (mut was_out, mut gone) = (false, false);
