@@ -374,6 +374,19 @@ pub fn arc_flows(
 
 impl ArcFlows {
     /// `Φ(T, b_k)` for `k = 0..=n` (the last the identity).
+    ///
+    /// ```
+    /// use regionmap::{control::Relay, integrate, model::Arm, numerics::IDENTITY};
+    /// let arm = Arm::paper();
+    /// let u = Relay::new([2.0, 1.0], [1, 1], [vec![1.0], vec![0.5, 1.5]], 2.0).unwrap();
+    /// let f = integrate::arc_flows(&arm, [0.0; 4], &u, integrate::DEFAULT_TOL).unwrap();
+    /// let (to_end, n) = (f.to_end(), f.stms.len());
+    /// assert_eq!((to_end.len(), to_end[n]), (n + 1, IDENTITY));
+    /// // Φ(T, 0) against central differences of the end state in φ1'(0).
+    /// let end = |v: f64| integrate::final_state(&arm, [0.0, v, 0.0, 0.0], &u, integrate::DEFAULT_TOL).unwrap();
+    /// let (a, b) = (end(1e-5), end(-1e-5));
+    /// assert!((0..4).all(|i| ((a[i] - b[i]) / 2e-5 - to_end[0][i][1]).abs() < 1e-6));
+    /// ```
     pub fn to_end(&self) -> Vec<Mat4> {
         let n = self.stms.len();
         let mut suffix = vec![IDENTITY; n + 1];
@@ -383,8 +396,9 @@ impl ArcFlows {
         suffix
     }
 
-    /// The index `k` of the boundary `b_k = tau` (a switching time of the relay).
-    pub fn boundary_index(&self, tau: f64) -> usize {
+    /// The index `k` of the boundary `b_k = tau`; `tau` must be a boundary (a switching
+    /// time of the relay the flows were integrated for).
+    pub(crate) fn boundary_index(&self, tau: f64) -> usize {
         self.times
             .binary_search_by(|b| b.total_cmp(&tau))
             .expect("switching time is a boundary")
