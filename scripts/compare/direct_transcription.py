@@ -21,7 +21,10 @@ the torque read as + above half its bound, − below minus half, skipped in betw
 passage through a singular arc from one sign to the other counts as one, and a singular
 torque that swings past half the bound counts its swings, on both sides); singular arcs
 (stretches off the bounds) are compared by drive and ends. `--save` keeps every raw
-result, and `--load` reports from them again (e.g. after a change of these rules).
+result, and `--load` reports from them again (e.g. after a change of these rules);
+`--load FILE --rerun` runs regionmap again at the saved targets and reports the new answers
+against the saved DT runs (those seeded from regionmap were seeded from the build that saved
+them).
 """
 import argparse
 import gzip
@@ -398,7 +401,13 @@ def main():
     ap.add_argument("--save", help="write every target's raw results (ours and each DT run) as "
                                    "JSON (gzipped if the name ends in .gz)")
     ap.add_argument("--load", help="report from a --save file instead of running anything")
+    ap.add_argument("--rerun", action="store_true",
+                    help="with --load: run regionmap (--binary) again at the saved targets and "
+                         "report its answers against the saved DT runs (a new build checked "
+                         "against IPOPT in seconds)")
     a = ap.parse_args()
+    if a.rerun and not a.load:
+        ap.error("--rerun needs --load")
     if a.load:
         with open_text(a.load, "rt") as f:
             rows = json.load(f)
@@ -406,6 +415,8 @@ def main():
             row["target"] = tuple(row["target"])
             for run in filter(None, row["runs"].values()):
                 run["singular"] = [tuple(x) for x in run["singular"]]
+            if a.rerun:
+                row["r"], row["secs"] = regionmap(a.binary, row["l"], row["target"])
         return report(rows, a.tol)
     cases = cases_of(a.random, a.targets, a.seed)
     if not cases:
