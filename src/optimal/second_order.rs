@@ -276,14 +276,7 @@ pub fn second_order(
     let dur = Durations::from_relay(u);
     let (_, j) = constraints(arm, e, &dur, opts.tol)?;
     let n = dur.len();
-    let n0 = dur.d[0].len();
-    let svd = j.clone().svd(false, false);
-    let s_max = svd.singular_values.max().max(1e-300);
-    let rank = svd
-        .singular_values
-        .iter()
-        .filter(|&&v| v > 1e-8 * s_max)
-        .count();
+    let (rank, s_max) = rank_of(&j);
     if rank < 5 {
         return Ok(bare(
             SecondOrderStatus::Inconclusive,
@@ -308,14 +301,7 @@ pub fn second_order(
             )
         });
     }
-    // Multipliers: ∇T + Jᵀμ = 0 (least squares; the residual measures stationarity).
-    let g = DVector::from_fn(n, |k, _| if k < n0 { 1.0 } else { 0.0 });
-    let mu = j
-        .transpose()
-        .svd(true, true)
-        .solve(&(-&g), 1e-12 * s_max)
-        .unwrap_or_else(|_| DVector::zeros(5));
-    let stationarity = (&g + j.transpose() * &mu).norm();
+    let (mu, stationarity) = multipliers(&j, dur.d[0].len(), s_max);
     if stationarity > 1e-6 {
         return Ok(SecondOrder {
             null_dimension: Some(null_dimension),
@@ -325,13 +311,74 @@ pub fn second_order(
             )
         });
     }
-    let z = null_basis(&j, rank);
-    let h = hessian_step(&dur);
-    let tol = opts.tol;
-    let Some(pair) = pair else {
-        let hr = reduced_hessian(arm, e, &dur, &z, &mu, h, tol)?;
-        let hr2 = reduced_hessian(arm, e, &dur, &z, &mu, 2.0 * h, tol)?;
-        let v = Verdict::of(&hr, &hr2, &z);
+    let at = Reduced {
+        arm,
+        e,
+        dur: &dur,
+        z: null_basis(&j, rank),
+        mu,
+        h: hessian_step(&dur),
+        tol: opts.tol,
+        null_dimension,
+    };
+    match (pair, double) {
+        (Some(pair), Some(d)) => at.with_double_switch(&j, pair, d, u.switches(0)[pair.0]),
+        _ => at.without_double_switch(),
+    }
+}
+
+/// The rank of the end conditions' Jacobian `j` (singular values above `1e-8·s_max`), and
+/// `s_max`.
+fn rank_of(j: &DMatrix<f64>) -> (usize, f64) {
+    let svd = j.clone().svd(false, false);
+    let s_max = svd.singular_values.max().max(1e-300);
+    let rank = svd
+        .singular_values
+        .iter()
+        .filter(|&&v| v > 1e-8 * s_max)
+        .count();
+    (rank, s_max)
+}
+
+/// The multipliers of the end conditions, `∇T + Jᵀμ = 0` in least squares (`T` the sum of
+/// the first `n0` durations, those of M1), and the residual `|∇T + Jᵀμ|`, which measures
+/// stationarity.
+fn multipliers(j: &DMatrix<f64>, n0: usize, s_max: f64) -> (DVector<f64>, f64) {
+    let n = j.ncols();
+    let g = DVector::from_fn(n, |k, _| if k < n0 { 1.0 } else { 0.0 });
+    let mu = j
+        .transpose()
+        .svd(true, true)
+        .solve(&(-&g), 1e-12 * s_max)
+        .unwrap_or_else(|_| DVector::zeros(5));
+    let stationarity = (&g + j.transpose() * &mu).norm();
+    (mu, stationarity)
+}
+
+/// A stationary point of the switching-time problem with a null space of its constraints:
+/// what the reduced Hessian is built from.
+struct Reduced<'a> {
+    arm: &'a Arm,
+    e: &'a Endpoints,
+    dur: &'a Durations,
+    /// Basis of the null space of the constraint Jacobian.
+    z: DMatrix<f64>,
+    mu: DVector<f64>,
+    /// Difference step.
+    h: f64,
+    tol: Tolerance,
+    null_dimension: usize,
+}
+
+impl Reduced<'_> {
+    /// The verdict of the reduced Hessian's eigenvalues (at steps `h` and `2h`, whose
+    /// difference estimates the error).
+    fn without_double_switch(&self) -> Result<SecondOrder, IntegrationError> {
+        let (arm, e, dur, z, mu) = (self.arm, self.e, self.dur, &self.z, &self.mu);
+        let hr = reduced_hessian(arm, e, dur, z, mu, self.h, self.tol)?;
+        let hr2 = reduced_hessian(arm, e, dur, z, mu, 2.0 * self.h, self.tol)?;
+        let v = Verdict::of(&hr, &hr2, z);
+        let null_dimension = self.null_dimension;
         let reason = match v.status {
             SecondOrderStatus::StrictLocalMinimum => format!(
                 "reduced Hessian positive definite on the {null_dimension}-dimensional null space{}",
@@ -346,40 +393,53 @@ pub fn second_order(
                 v.margin()
             ),
         };
-        return Ok(v.report(null_dimension, reason, None));
-    };
-    let delta = delta_gradient(&dur, pair);
-    let [hrs, hrs2] = reduced_hessians_by_order(arm, e, &dur, &z, &mu, &j, &delta, h, tol)?;
-    let vs = [0, 1].map(|k| Verdict::of(&hrs[k], &hrs2[k], &z));
-    let double = double.map(|d| DoubleSwitch {
-        min_eigenvalues: Some([vs[0].lam_min, vs[1].lam_min]),
-        ..d
-    });
-    let tau = u.switches(0)[pair.0];
-    // Its direction points into the side of the order the verdict names.
-    let k = named_order(&vs);
-    let mut v = vs[k].clone();
-    let into = if k == 0 { 1.0 } else { -1.0 };
-    let along: f64 = v.direction.iter().zip(&delta).map(|(a, b)| a * b).sum();
-    if along * into < 0.0 {
-        v.direction.iter_mut().for_each(|x| *x = -*x);
+        Ok(v.report(null_dimension, reason, None))
     }
-    let first = if k == 0 { "M1" } else { "M2" };
-    let reason = match v.status {
-        SecondOrderStatus::StrictLocalMinimum => format!(
-            "reduced Hessian positive definite on the {null_dimension}-dimensional null space for either order of the double switching at t = {tau:.6} (smallest eigenvalues {:.6e} with M1 first, {:.6e} with M2 first)",
-            vs[0].lam_min, vs[1].lam_min
-        ),
-        SecondOrderStatus::NotAMinimum => format!(
-            "with {first} switching first at the double switching t = {tau:.6}, the reduced Hessian has a negative eigenvalue: shifting the switchings along its eigenvector lowers T{}",
-            v.margin()
-        ),
-        _ => format!(
-            "with {first} switching first at the double switching t = {tau:.6}, the smallest eigenvalue of the reduced Hessian is 0 within round-off or its error{}",
-            v.margin()
-        ),
-    };
-    Ok(v.report(null_dimension, reason, double))
+
+    /// The verdict with the double switching `pair` (at `tau`) in either order: positive
+    /// definite for both, or the order whose Hessian fails, its direction pointing into
+    /// that order's side.
+    fn with_double_switch(
+        &self,
+        j: &DMatrix<f64>,
+        pair: (usize, usize),
+        double: DoubleSwitch,
+        tau: f64,
+    ) -> Result<SecondOrder, IntegrationError> {
+        let (arm, e, dur, z, mu) = (self.arm, self.e, self.dur, &self.z, &self.mu);
+        let delta = delta_gradient(dur, pair);
+        let [hrs, hrs2] =
+            reduced_hessians_by_order(arm, e, dur, z, mu, j, &delta, self.h, self.tol)?;
+        let vs = [0, 1].map(|k| Verdict::of(&hrs[k], &hrs2[k], z));
+        let double = DoubleSwitch {
+            min_eigenvalues: Some([vs[0].lam_min, vs[1].lam_min]),
+            ..double
+        };
+        let k = named_order(&vs);
+        let mut v = vs[k].clone();
+        let into = if k == 0 { 1.0 } else { -1.0 };
+        let along: f64 = v.direction.iter().zip(&delta).map(|(a, b)| a * b).sum();
+        if along * into < 0.0 {
+            v.direction.iter_mut().for_each(|x| *x = -*x);
+        }
+        let first = if k == 0 { "M1" } else { "M2" };
+        let null_dimension = self.null_dimension;
+        let reason = match v.status {
+            SecondOrderStatus::StrictLocalMinimum => format!(
+                "reduced Hessian positive definite on the {null_dimension}-dimensional null space for either order of the double switching at t = {tau:.6} (smallest eigenvalues {:.6e} with M1 first, {:.6e} with M2 first)",
+                vs[0].lam_min, vs[1].lam_min
+            ),
+            SecondOrderStatus::NotAMinimum => format!(
+                "with {first} switching first at the double switching t = {tau:.6}, the reduced Hessian has a negative eigenvalue: shifting the switchings along its eigenvector lowers T{}",
+                v.margin()
+            ),
+            _ => format!(
+                "with {first} switching first at the double switching t = {tau:.6}, the smallest eigenvalue of the reduced Hessian is 0 within round-off or its error{}",
+                v.margin()
+            ),
+        };
+        Ok(v.report(null_dimension, reason, Some(double)))
+    }
 }
 
 /// The eigen-verdict on one reduced Hessian.
