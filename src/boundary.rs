@@ -213,20 +213,9 @@ fn eval_g_state(
     Ok((g_at(arm, &x).0, x))
 }
 
-/// Solves `g = 0` on the line `(t1, t2) = q + σ n` of the `(t1, t2)` plane from
-/// `σ = sigma0`, keeping `0 ≤ t2 ≤ 2 t1`: safeguarded Newton in σ with a bracket once one
-/// is found.
-fn solve_on_line(
-    arm: &Arm,
-    start: [f64; 2],
-    mode: OneSwitchMode,
-    q: [f64; 2],
-    n: [f64; 2],
-    sigma0: f64,
-    opts: &TraceOptions,
-) -> Result<BoundaryPoint, BoundaryFailure> {
-    let x0 = [0.0, 0.0, start[1] - start[0], 0.0];
-    // Feasible σ: t2 = q2 + σ n2 ≥ 0 and 2 t1 − t2 = (2 q1 − q2) + σ (2 n1 − n2) > 0.
+/// The feasible σ on the line `(t1, t2) = q + σ n`, `t2 = q2 + σ n2 ≥ 0` and
+/// `2 t1 − t2 = (2 q1 − q2) + σ (2 n1 − n2) > 0`, kept off its ends by a relative 1e-9.
+fn feasible_range(q: [f64; 2], n: [f64; 2]) -> Result<(f64, f64), BoundaryFailure> {
     let (mut s_lo, mut s_hi) = (f64::NEG_INFINITY, f64::INFINITY);
     for (c0, c1) in [(q[1], n[1]), (2.0 * q[0] - q[1], 2.0 * n[0] - n[1])] {
         if c1 > 0.0 {
@@ -242,10 +231,49 @@ fn solve_on_line(
         }
     }
     let pad = 1e-9 * (q[0].abs() + q[1].abs()).max(1e-9);
-    let (s_lo, s_hi) = (s_lo + pad, s_hi - pad);
+    Ok((s_lo + pad, s_hi - pad))
+}
+
+/// `(a, g(a), b, g(b))` with `a < b` and a sign change of `g` between them.
+type Bracket = (f64, f64, f64, f64);
+
+/// The bracket after the evaluation `new` `(σ, g)` that followed `prev`: the two where
+/// their signs differ, else `bracket` with its end of `new`'s sign moved to `new`.
+fn narrowed(bracket: Option<Bracket>, prev: (f64, f64), new: (f64, f64)) -> Option<Bracket> {
+    let ((sp, gp), (sig, g)) = (prev, new);
+    if gp.signum() != g.signum() {
+        return Some(if sp < sig {
+            (sp, gp, sig, g)
+        } else {
+            (sig, g, sp, gp)
+        });
+    }
+    bracket.map(|(a, ga, b, gb)| {
+        if ga.signum() == g.signum() {
+            (sig, g, b, gb)
+        } else {
+            (a, ga, sig, g)
+        }
+    })
+}
+
+/// Solves `g = 0` on the line `(t1, t2) = q + σ n` of the `(t1, t2)` plane from
+/// `σ = sigma0`, keeping `0 ≤ t2 ≤ 2 t1`: safeguarded Newton in σ with a bracket once one
+/// is found.
+fn solve_on_line(
+    arm: &Arm,
+    start: [f64; 2],
+    mode: OneSwitchMode,
+    q: [f64; 2],
+    n: [f64; 2],
+    sigma0: f64,
+    opts: &TraceOptions,
+) -> Result<BoundaryPoint, BoundaryFailure> {
+    let x0 = [0.0, 0.0, start[1] - start[0], 0.0];
+    let (s_lo, s_hi) = feasible_range(q, n)?;
     let at = |s: f64| [q[0] + s * n[0], q[1] + s * n[1]];
     let mut sig = sigma0.clamp(s_lo, s_hi);
-    let mut bracket: Option<(f64, f64, f64, f64)> = None;
+    let mut bracket: Option<Bracket> = None;
     let mut prev: Option<(f64, f64)> = None;
     let mut last = f64::INFINITY;
     let scale = q[0].abs().max(q[1].abs()).max(1e-3);
@@ -294,20 +322,8 @@ fn solve_on_line(
         if !loose && vmax <= 1e-2 * opts.residual_tol {
             return finish(arm, x0, start, mode, t1, t2, opts);
         }
-        if let Some((sp, gp)) = prev {
-            if gp.signum() != ev.g.signum() {
-                bracket = Some(if sp < sig {
-                    (sp, gp, sig, ev.g)
-                } else {
-                    (sig, ev.g, sp, gp)
-                });
-            } else if let Some((a, ga, b, gb)) = bracket {
-                bracket = Some(if ga.signum() == ev.g.signum() {
-                    (sig, ev.g, b, gb)
-                } else {
-                    (a, ga, sig, ev.g)
-                });
-            }
+        if let Some(p) = prev {
+            bracket = narrowed(bracket, p, (sig, ev.g));
         }
         prev = Some((sig, ev.g));
         let slope = ev.dg[0] * n[0] + ev.dg[1] * n[1];
