@@ -20,7 +20,7 @@ use thiserror::Error;
 use crate::integrate::{self, IntegrationError, RESIDUAL_TOL, Tolerance, verification_tol};
 use crate::model::{Arm, State};
 use crate::modes::OneSwitchMode;
-use crate::numerics::illinois;
+use crate::numerics::{distance, illinois};
 
 /// Options of the boundary tracing.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -416,11 +416,6 @@ fn finish(
         phi: [x[0] + start[0], x[2] + start[0]],
         residual,
     })
-}
-
-/// The Euclidean distance of two points of a plane.
-fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
-    (a[0] - b[0]).hypot(a[1] - b[1])
 }
 
 /// `> 0` outside the box `start + [−E, E]²`, `≤ 0` inside.

@@ -44,6 +44,15 @@ pub fn dot(a: &[f64; 4], b: &[f64; 4]) -> f64 {
     (0..4).map(|i| a[i] * b[i]).sum()
 }
 
+/// Distance of the points `a` and `b` of the plane.
+///
+/// ```
+/// assert_eq!(regionmap::numerics::distance([1.0, 1.0], [4.0, 5.0]), 5.0);
+/// ```
+pub fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
 /// Distance from `p` to the segment `[a, b]` in the plane.
 pub fn dist_to_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);

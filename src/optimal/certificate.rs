@@ -117,10 +117,35 @@ fn b_of(arm: &Arm, x: &State, d: usize) -> State {
     dynamics::control_field(arm, x, d)
 }
 
-/// Half-width of the window around each switching of a relay ending at `t_final` inside
-/// which the certificate does not read the sign of that drive's σ (σ crosses zero there).
-pub(crate) fn near_switch_window(t_final: f64) -> f64 {
-    1e-9 + 1e-6 * t_final
+/// The switching instants of each drive of a control ending at `t_final`, and the window
+/// around them inside which the sign of that drive's σ is not read (σ crosses zero
+/// there): half-width `1e-9 + 1e-6·t_final`.
+pub(crate) struct SwitchWindows {
+    at: [Vec<f64>; 2],
+    width: f64,
+}
+
+impl SwitchWindows {
+    /// The windows around `at[d]`, the instants of drive `d`.
+    pub(crate) fn new(at: [Vec<f64>; 2], t_final: f64) -> Self {
+        Self {
+            at,
+            width: 1e-9 + 1e-6 * t_final,
+        }
+    }
+
+    /// The windows around the switchings of the relay `u`.
+    pub(crate) fn of_relay(u: &Relay) -> Self {
+        Self::new(
+            [u.switches(0).to_vec(), u.switches(1).to_vec()],
+            u.t_final(),
+        )
+    }
+
+    /// Whether `t` lies within the window of an instant of drive `d`.
+    pub(crate) fn near(&self, d: usize, t: f64) -> bool {
+        self.at[d].iter().any(|&s| (s - t).abs() <= self.width)
+    }
 }
 
 /// Certifies a relay control from `e.start` with the maximum principle.
@@ -147,9 +172,9 @@ pub fn certify(
         integrate::stm_samples(arm, e.x0(), &u, opts.samples_per_unit, opts.tol)?;
     let suffix = flows.to_end();
     let residual = end_residual(arm, e, &u, &flows, opts)?;
-    let switchings = Switchings::of(arm, &u, &flows, &suffix);
-    let null = NullSpace::of(&switchings.rows);
-    let points = sample_points(arm, &u, &flows, &samples, &suffix, &switchings);
+    let null = NullSpace::of(&switching_rows(arm, &u, &flows, &suffix));
+    let windows = SwitchWindows::of_relay(&u);
+    let points = sample_points(arm, &u, &flows, &samples, &suffix, &windows);
     let lam_t = costate_at_end(arm, &points, &null.basis, opts);
     let costate = Costate::along(arm, &points, &lam_t);
     let singular: Vec<usize> = (0..2)
@@ -199,37 +224,21 @@ fn end_residual(
     Ok(residual)
 }
 
-/// The switching conditions: rows `g_d(τ) = Φ(T, τ) b_d(x(τ))`, with their `(d, τ)`.
-struct Switchings {
-    rows: Vec<State>,
-    at: Vec<(usize, f64)>,
-    window: f64,
-}
-
-impl Switchings {
-    fn of(arm: &Arm, u: &Relay, flows: &integrate::ArcFlows, suffix: &[Mat4]) -> Self {
-        let mut rows = Vec::new();
-        let mut at = Vec::new();
-        for d in 0..2 {
-            for &tau in u.switches(d) {
-                let k = flows.boundary_index(tau);
-                rows.push(mat_vec(&suffix[k], &b_of(arm, &flows.states[k], d)));
-                at.push((d, tau));
-            }
-        }
-        Self {
-            rows,
-            at,
-            window: near_switch_window(u.t_final()),
+/// The rows `g_d(τ) = Φ(T, τ) b_d(x(τ))` of the switching conditions.
+fn switching_rows(
+    arm: &Arm,
+    u: &Relay,
+    flows: &integrate::ArcFlows,
+    suffix: &[Mat4],
+) -> Vec<State> {
+    let mut rows = Vec::new();
+    for d in 0..2 {
+        for &tau in u.switches(d) {
+            let k = flows.boundary_index(tau);
+            rows.push(mat_vec(&suffix[k], &b_of(arm, &flows.states[k], d)));
         }
     }
-
-    /// Whether `t` lies within the window of a switching of drive `d`.
-    fn near(&self, d: usize, t: f64) -> bool {
-        self.at
-            .iter()
-            .any(|&(sd, st)| sd == d && (st - t).abs() <= self.window)
-    }
+    rows
 }
 
 /// The null space of the switching rows: where λ(T) lies.
@@ -308,7 +317,7 @@ fn sample_points(
     flows: &integrate::ArcFlows,
     samples: &[StmSample],
     suffix: &[Mat4],
-    switchings: &Switchings,
+    windows: &SwitchWindows,
 ) -> Vec<Point> {
     let mut points = Vec::with_capacity(samples.len());
     for smp in samples {
@@ -326,7 +335,7 @@ fn sample_points(
             x,
             // λ(t) = Φ(T, t)ᵀ λ(T).
             lam_map: transpose(&phi_t),
-            near: [switchings.near(0, t), switchings.near(1, t)],
+            near: [windows.near(0, t), windows.near(1, t)],
         });
     }
     points
@@ -384,13 +393,12 @@ fn costate_at_end(arm: &Arm, points: &[Point], basis: &[State], opts: &CertifyOp
         })
         .collect();
     let any_positive = scored.iter().any(|s| s.3 > opts.violation_tol * s.2);
-    let lam_t = scored
+    let (lam_t, scale) = scored
         .iter()
         .filter(|s| !any_positive || s.3 > opts.violation_tol * s.2)
         .max_by(|a, b| a.1.total_cmp(&b.1))
-        .map(|s| s.0)
+        .map(|s| (s.0, s.2))
         .expect("candidates");
-    let (_, scale) = sign_margin(points, &lam_t);
     lam_t.map(|v| v / scale)
 }
 

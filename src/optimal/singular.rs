@@ -23,9 +23,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::certificate::{
-    Certificate, CostateSample, PmpStatus, hamiltonian_drift, near_switch_window,
-};
+use super::certificate::{Certificate, CostateSample, PmpStatus, SwitchWindows, hamiltonian_drift};
 use super::options::OptimumOptions;
 use crate::control::{ArcKind, Control, DriveArc, Piece, Relay, Structure};
 use crate::integrate::dop853::{self, Flow, Options, Rhs};
@@ -263,6 +261,14 @@ impl Shape {
     }
     fn other<'p>(&self, p: &'p [f64]) -> &'p [f64] {
         &p[7 + self.n_before + self.n_after..]
+    }
+    /// The switching instants of each drive's bang arcs at `p`.
+    fn switches(&self, p: &[f64]) -> [Vec<f64>; 2] {
+        let (d, (before, after)) = (self.d, self.own(p));
+        let mut switches = [Vec::new(), Vec::new()];
+        switches[d] = before.iter().chain(after).copied().collect();
+        switches[1 - d] = self.other(p).to_vec();
+        switches
     }
     fn ordered(&self, p: &[f64]) -> bool {
         let (t, te, tx) = (p[4], p[5], p[6]);
@@ -1118,7 +1124,7 @@ fn check(
     let d = shape.d;
     let (te, tx) = (p[5], p[6]);
     let along = Along::of(arm, shape, &pass.samples);
-    let signs = SignScan::of(&along, &SwitchWindows::of(shape, p), d);
+    let signs = SignScan::of(&along, &switch_windows(shape, p), d);
     let hamiltonian_end = signs.samples.last().map_or(0.0, |s| s.h);
     let hamiltonian_drift = hamiltonian_drift(&signs.samples, hamiltonian_end);
     let kelley_n = along.kelley_min / along.scale;
@@ -1150,15 +1156,11 @@ fn check(
         lambda0: [p[0], p[1], p[2], p[3]].map(|v| v / along.scale),
         samples: signs.samples,
     };
-    let (before, after) = shape.own(p);
-    let mut switches = [Vec::new(), Vec::new()];
-    switches[d] = before.iter().chain(after).copied().collect();
-    switches[1 - d] = shape.other(p).to_vec();
     Some(SingularSolution {
         control: SingularControl {
             limits: shape.limits,
             first_sign: shape.first,
-            switches,
+            switches: shape.switches(p),
             arc: SingularArc {
                 drive: d + 1,
                 t_entry: te,
@@ -1226,34 +1228,12 @@ impl Along {
     }
 }
 
-/// The switching instants of each drive (the singular drive's with the arc's entry and
-/// exit), and the window around them inside which σ's sign is not read.
-struct SwitchWindows {
-    at: [Vec<f64>; 2],
-    width: f64,
-}
-
-impl SwitchWindows {
-    fn of(shape: &Shape, p: &[f64]) -> Self {
-        let d = shape.d;
-        let (before, after) = shape.own(p);
-        let mut at = [Vec::new(), Vec::new()];
-        at[d] = before
-            .iter()
-            .chain(after)
-            .copied()
-            .chain([p[5], p[6]])
-            .collect();
-        at[1 - d] = shape.other(p).to_vec();
-        Self {
-            at,
-            width: near_switch_window(p[4]),
-        }
-    }
-
-    fn near(&self, d: usize, t: f64) -> bool {
-        self.at[d].iter().any(|&s| (s - t).abs() <= self.width)
-    }
+/// The windows around the switchings of a shot (the singular drive's with the arc's entry
+/// and exit), inside which σ's sign is not read.
+fn switch_windows(shape: &Shape, p: &[f64]) -> SwitchWindows {
+    let mut at = shape.switches(p);
+    at[shape.d].extend([p[5], p[6]]);
+    SwitchWindows::new(at, p[4])
 }
 
 /// The normalised costate samples of a shot and its sign checks.

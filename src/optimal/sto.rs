@@ -16,7 +16,7 @@ use nalgebra::{DMatrix, DVector};
 use thiserror::Error;
 
 use super::bunch::{Bunch, bunch};
-use super::certificate::{Certificate, PmpStatus, certify, near_switch_window, normalized};
+use super::certificate::{Certificate, PmpStatus, SwitchWindows, certify, normalized};
 use super::options::OptimumOptions;
 use super::second_order::{SecondOrder, SecondOrderStatus, second_order};
 use super::singular::{SingularSolution, continued_singular, singular_extremal};
@@ -1053,13 +1053,13 @@ const CHATTER_SITES: usize = 12;
 /// The largest wrong-sign σ_d on every arc of every drive (away from its switchings, as
 /// the certificate reads it), largest first: `(drive, t)`, drive 1 or 2.
 fn needle_sites(u: &Relay, c: &Certificate) -> Vec<(usize, f64)> {
-    let w = near_switch_window(u.t_final());
+    let windows = SwitchWindows::of_relay(u);
     let mut best: Vec<(f64, usize, f64)> = Vec::new();
     for d in 0..2 {
         let sw = u.switches(d);
         let mut arc = usize::MAX;
         for s in &c.samples {
-            if sw.iter().any(|&st| (st - s.t).abs() <= w) {
+            if windows.near(d, s.t) {
                 continue;
             }
             let wrong = -s.sigma[d] * s.m[d].signum();

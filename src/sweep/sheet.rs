@@ -32,6 +32,7 @@ use rayon::prelude::*;
 
 use super::{Lattice, Node};
 use crate::modes::{Mode, OneSwitchMode, Region};
+use crate::numerics::distance;
 use crate::region::RegionMap;
 use crate::three_switch::strategy::{self, Context};
 use crate::three_switch::{Answer, ModeSolution, Seed};
@@ -79,10 +80,6 @@ pub(crate) fn toward(map: &RegionMap, region: Region, target: [f64; 2]) -> Optio
         }
     }
     best.map(|b| b.0)
-}
-
-fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
-    (a[0] - b[0]).hypot(a[1] - b[1])
 }
 
 /// Where a node's chain goes.

@@ -262,7 +262,7 @@ pub const NEAR_KNOWN_ROOT: f64 = 1e-4;
 
 /// How an iterate's residual was evaluated: loosely, at the solve tolerance, or at the
 /// verification tolerance (the re-simulation that certifies a solution).
-#[derive(Clone, Copy, PartialEq, PartialOrd)]
+#[derive(Clone, Copy, PartialEq)]
 enum Level {
     Loose,
     Solve,
@@ -307,28 +307,27 @@ impl Ladder {
     }
 }
 
-/// The first evaluation of [`lm_run`] at `p`: a seed's own linearization gives it without
-/// an integration (its end state was verified).
+/// The first evaluation of [`lm_run`] at `p` (from `x0`, for the end state `target`): a
+/// seed's own linearization gives it without an integration (its end state was verified).
 fn first_eval(
     arm: &Arm,
-    e: &Endpoints,
+    (x0, target): (State, &State),
     mode: Mode,
     p: &Vector3<f64>,
     known: Option<&Linearization>,
     ladder: &Ladder,
 ) -> Result<(Eval, Level), IntegrationError> {
-    let target = e.x_target();
     Ok(match known {
         Some(lin) if unknowns_of(mode.kind, &lin.times) == *p => (
             Eval {
-                r: residual_vec(&lin.x_final, &target),
+                r: residual_vec(&lin.x_final, target),
                 jac: lin.jac,
                 x_final: lin.x_final,
             },
             Level::Verified,
         ),
         _ => (
-            evaluate(arm, e.x0(), &target, mode, p, ladder.loosest)?,
+            evaluate(arm, x0, target, mode, p, ladder.loosest)?,
             Level::Loose,
         ),
     })
@@ -356,27 +355,26 @@ fn damped_step(jtj: &Matrix3<f64>, g: &Vector3<f64>, m: f64, scale: f64) -> Opti
     a.cholesky().map(|ch| -ch.solve(g))
 }
 
-/// The evaluation of a trial point from an iterate with residual `res` and evaluation
-/// `ev`: near the root the state alone, with the current Jacobian, at the verification
+/// The evaluation of a trial point (from `x0`, for `target`) from an iterate with residual
+/// `res` and evaluation `ev`: near the root the state alone, with the current Jacobian, at the verification
 /// tolerance; farther out state and tangents, loosely.
 fn evaluate_trial(
     arm: &Arm,
-    e: &Endpoints,
+    (x0, target): (State, &State),
     mode: Mode,
     trial: &Vector3<f64>,
     ev: &Eval,
     res: f64,
     ladder: &Ladder,
 ) -> Result<(Eval, Level), IntegrationError> {
-    let (x0, target) = (e.x0(), e.x_target());
     Ok(if res <= 1e-5 {
         (
-            evaluate_state(arm, x0, &target, mode, trial, ev, ladder.verify)?,
+            evaluate_state(arm, x0, target, mode, trial, ev, ladder.verify)?,
             Level::Verified,
         )
     } else {
         (
-            evaluate(arm, x0, &target, mode, trial, ladder.far(res))?,
+            evaluate(arm, x0, target, mode, trial, ladder.far(res))?,
             Level::Loose,
         )
     })
@@ -397,7 +395,8 @@ fn lm_run<A>(
     let mut p = unknowns_of(kind, &guess);
     project(kind, &mut p);
     let ladder = Ladder::new(opts.tol);
-    let (mut ev, mut level) = first_eval(arm, e, mode, &p, known, &ladder)?;
+    let (x0, target) = (e.x0(), e.x_target());
+    let (mut ev, mut level) = first_eval(arm, (x0, &target), mode, &p, known, &ladder)?;
     let mut cost = sum_sq(&ev.r);
     let mut mu: Option<f64> = None;
     let mut nu: f64 = 2.0;
@@ -419,7 +418,7 @@ fn lm_run<A>(
             None
         };
         if let Some(tol) = sharpen {
-            ev = evaluate_state(arm, e.x0(), &e.x_target(), mode, &p, &ev, tol)?;
+            ev = evaluate_state(arm, x0, &target, mode, &p, &ev, tol)?;
             cost = sum_sq(&ev.r);
             level = if tol == ladder.verify {
                 Level::Verified
@@ -454,7 +453,8 @@ fn lm_run<A>(
         if moved <= 1e-15 * (1.0 + p.norm()) {
             return stop(kind, &p, &ev, iter, opts).map(Ok);
         }
-        let (ev_new, trial_level) = evaluate_trial(arm, e, mode, &trial, &ev, res, &ladder)?;
+        let (ev_new, trial_level) =
+            evaluate_trial(arm, (x0, &target), mode, &trial, &ev, res, &ladder)?;
         let cost_new = sum_sq(&ev_new.r);
         let d = trial - p;
         let predicted = -(2.0 * g.dot(&d) + (j * d).norm_squared());
