@@ -734,3 +734,36 @@ fn near_the_mass_matrix_bound_the_optimum_is_verified_by_the_tighter_re_simulati
         o.t_final
     );
 }
+
+/// `∂T/∂φᵢᵀ = λ_{φᵢ}(T)/H` ([`optimal::Optimum::time_gradient`]) against
+/// central differences of the minimum time, each side re-optimised from the optimum: two
+/// bang-bang optima (one at l = 0.6, near the mass matrix's bound) and a singular one.
+#[test]
+fn the_end_costate_over_h_is_the_gradient_of_the_minimum_time() {
+    for (l, target) in [(0.5, [1.0, 2.0]), (0.5, [-2.0, 1.5]), (0.6, [4.0, 2.5])] {
+        let arm = Arm::paper().with_l(l).unwrap();
+        let e = Endpoints::from_origin(target);
+        let (u, _) = best_relay(&arm, &e);
+        let o = optimal::optimize(&arm, &e, &u, &Default::default()).unwrap();
+        assert_eq!(o.certificate.status, PmpStatus::Extremal, "{target:?}");
+        // (−2, 1.5) has a singular arc of M1: its costate is the shooting's.
+        assert_eq!(o.singular.is_some(), target == [-2.0, 1.5], "{target:?}");
+        let grad = o.time_gradient().expect("a certified optimum");
+        let h = 1e-4;
+        for (i, g) in grad.iter().enumerate() {
+            let t_at = |s: f64| {
+                let mut x = target;
+                x[i] += s * h;
+                let e = Endpoints::from_origin(x);
+                let q = optimal::optimize(&arm, &e, &o.control, &Default::default()).unwrap();
+                assert_eq!(q.structure(), o.structure(), "{target:?} {i} {s}");
+                q.t_final
+            };
+            let fd = (t_at(1.0) - t_at(-1.0)) / (2.0 * h);
+            assert!(
+                (g - fd).abs() < 1e-6 * fd.abs().max(1.0),
+                "{target:?} {i}: {g} against {fd}"
+            );
+        }
+    }
+}

@@ -60,6 +60,9 @@ pub struct Certificate {
     pub residual: f64,
     /// `λ(0)` (normalised).
     pub lambda0: State,
+    /// `λ(T)` (normalised as `λ(0)`). With `H` > 0 its angle components over `H` are the
+    /// gradient of the minimum time in the target angles, `∂T/∂φᵢᵀ = λ_{φᵢ}(T)/H`.
+    pub lambda_end: State,
     /// Dense samples of σ and H.
     pub samples: Vec<CostateSample>,
 }
@@ -82,6 +85,7 @@ impl Certificate {
     pub fn mirrored(&self) -> Self {
         Self {
             lambda0: self.lambda0.map(|v| -v),
+            lambda_end: self.lambda_end.map(|v| -v),
             samples: self.samples.iter().map(CostateSample::mirrored).collect(),
             ..self.clone()
         }
@@ -203,6 +207,7 @@ pub fn certify(
         hamiltonian_drift: costate.drift,
         residual,
         lambda0: points[0].lambda(&lam_t),
+        lambda_end: lam_t,
         samples: costate.samples,
     })
 }

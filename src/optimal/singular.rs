@@ -1154,6 +1154,9 @@ fn check(
         hamiltonian_drift,
         residual,
         lambda0: [p[0], p[1], p[2], p[3]].map(|v| v / along.scale),
+        lambda_end: pass.samples.last().map_or([0.0; 4], |s| {
+            std::array::from_fn(|i| s.1[4 + i] / along.scale)
+        }),
         samples: signs.samples,
     };
     Some(SingularSolution {

@@ -112,6 +112,34 @@ impl Optimum {
         }
     }
 
+    /// The gradient of the minimum time in the target angles, `∂T/∂φᵢᵀ = λ_{φᵢ}(T)/H`
+    /// (the certificate's end costate over its Hamiltonian, the multipliers of the end
+    /// conditions), at a certified optimum (bang-bang or singular); `None` for an
+    /// uncertified one or where `H` is not positive.
+    ///
+    /// ```
+    /// use regionmap::model::{Arm, Endpoints};
+    /// use regionmap::optimal;
+    /// use regionmap::pipeline::Problem;
+    /// let arm = Arm::paper().with_l(0.5).unwrap();
+    /// let e = Endpoints::from_origin([1.0, 2.0]);
+    /// let t = Problem::builder().arm(arm).build().unwrap().solve(e.target).unwrap();
+    /// let best = t.answer.best().cloned().unwrap();
+    /// let u = best.mode.relay(&arm, best.times).unwrap();
+    /// let o = optimal::optimize(&arm, &e, &u, &Default::default()).unwrap();
+    /// let g = o.time_gradient().unwrap();
+    /// // A step of 0.01 in φ1ᵀ: T to first order, within the step squared.
+    /// let near = Endpoints::from_origin([1.01, 2.0]);
+    /// let q = optimal::optimize(&arm, &near, &o.control, &Default::default()).unwrap();
+    /// assert!((o.t_final + 0.01 * g[0] - q.t_final).abs() < 1e-4);
+    /// assert!((o.t_final - q.t_final).abs() > 1e-3);
+    /// ```
+    pub fn time_gradient(&self) -> Option<[f64; 2]> {
+        let c = &self.certificate;
+        let h = c.hamiltonian;
+        (c.status.is_certified() && h > 0.0).then(|| [c.lambda_end[0] / h, c.lambda_end[2] / h])
+    }
+
     /// Certified, and meeting the end conditions within `opts.residual_tol`.
     pub fn settled(&self, opts: &OptimumOptions) -> bool {
         self.certificate.status.is_certified() && self.residual <= opts.residual_tol
