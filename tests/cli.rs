@@ -125,6 +125,51 @@ fn params_give_consistently_scaled_seconds() {
     }
 }
 
+/// `optimal.dT_dtarget` against central differences of `optimal.T` from `solve` at
+/// neighbouring targets (step 1e-3: the difference's own error is some 1e-7), and its
+/// seconds with a params file (√10 s per unit of time).
+#[test]
+fn solve_json_gives_the_gradient_of_the_minimum_time() {
+    let opt = |target: [f64; 2], extra: &[&str]| {
+        let t = format!("--target={},{}", target[0], target[1]);
+        let mut args = vec!["solve", t.as_str(), "--optimal", "--json"];
+        args.extend(extra);
+        let out = run(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        json(&out)["optimal"].clone()
+    };
+    let x = [1.0, 2.0];
+    let o = opt(x, &[]);
+    let g: [f64; 2] = field(&o["dT_dtarget"]);
+    let h = 1e-3;
+    for (i, gi) in g.iter().enumerate() {
+        let mut a = x;
+        let mut b = x;
+        a[i] += h;
+        b[i] -= h;
+        let (ta, tb) = (
+            opt(a, &[])["T"].as_f64().unwrap(),
+            opt(b, &[])["T"].as_f64().unwrap(),
+        );
+        let fd = (ta - tb) / (2.0 * h);
+        assert!((gi - fd).abs() < 1e-5, "{i}: {gi} against {fd}");
+    }
+    let p = data("paper-4.1.toml");
+    let s = opt(x, &["--params", &p]);
+    let gs: [f64; 2] = field(&s["seconds"]["dT_dtarget"]);
+    let g_p: [f64; 2] = field(&s["dT_dtarget"]);
+    for i in 0..2 {
+        assert!(
+            (gs[i] - g_p[i] * 10f64.sqrt()).abs() <= 1e-12 * gs[i].abs(),
+            "{i}"
+        );
+    }
+}
+
 #[test]
 fn equal_torques_and_a_rotated_start_solve() {
     for args in [

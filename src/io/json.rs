@@ -105,6 +105,7 @@ pub fn optimum_json(o: &Optimum, scale: Option<Scale>) -> Value {
         "max_violation": o.certificate.max_violation,
         "singular_arcs": arcs,
         "needles": o.needles,
+        "dT_dtarget": o.time_gradient(),
         "note": o.note,
         "short_reason": o.short,
         "bunch": o.bunch.as_ref().map(|b| json!({
@@ -152,6 +153,7 @@ pub fn optimum_json(o: &Optimum, scale: Option<Scale>) -> Value {
                 "M2_switches": f(o.switches(1)),
                 "singular_arcs": sec_arcs,
                 "bunch": o.bunch.as_ref().map(|b| json!({"from": b.from * sc.time, "to": b.to * sc.time})),
+                "dT_dtarget": o.time_gradient().map(|g| g.map(|v| v * sc.time)),
             }),
         );
     }
