@@ -767,3 +767,31 @@ fn the_end_costate_over_h_is_the_gradient_of_the_minimum_time() {
         }
     }
 }
+
+/// Near the mass matrix's bound (l = 0.6 of at most 0.667) restorations stall at the
+/// integration's own error, just above their aim; accepted within a factor of 10, the
+/// chain keeps its optimum and `solve --optimal` at (2π, 3.770) reaches direct
+/// transcription's 2.459007 (`docs/compare-dt-l0.6.txt`, six IPOPT starts; without the
+/// slack it ends at 3.153574), certified, its control re-simulated at 1e-14 to 1e-9.
+#[test]
+fn near_the_mass_matrix_bound_the_search_reaches_direct_transcriptions_optimum() {
+    let arm = Arm::paper().with_l(0.6).unwrap();
+    let target = [std::f64::consts::TAU, 3.7699111843077517];
+    let t = Problem::builder()
+        .arm(arm)
+        .build()
+        .unwrap()
+        .solve_optimal(target)
+        .unwrap();
+    let o = t.analysis.unwrap().optimum.unwrap();
+    assert!(
+        o.certificate.status.is_certified(),
+        "{:?}",
+        o.certificate.reason
+    );
+    assert!(o.singular.is_none());
+    assert!(o.t_final <= 2.459007 + 1e-4, "{}", o.t_final);
+    let x = integrate::final_state(&arm, [0.0; 4], &o.control, Tolerance::uniform(1e-14)).unwrap();
+    let r = [x[0] - target[0], x[1], x[2] - target[1], x[3]];
+    assert!(r.iter().all(|v| v.abs() < 1e-9), "{r:?}");
+}

@@ -239,6 +239,14 @@ fn inf_norm(v: &DVector<f64>) -> f64 {
     v.iter().fold(0.0, |m, x| m.max(x.abs()))
 }
 
+/// A restoration that stalls above its aim but within this factor of it is accepted: near
+/// the mass matrix's bound the integration's own error at the search's tolerance is of
+/// the order of the aim (l = 0.6: restorations that stall at 1.0e-11 to 2.5e-11 against
+/// an aim of 1e-11), while every reported residual is judged by the verifying
+/// re-simulation. At l = 0.2 and 0.5 it changed no output measured (the 150 comparison
+/// targets, the optimal sweeps 31×31 and 61×61).
+const RESTORE_SLACK: f64 = 10.0;
+
 /// Minimum-norm Gauss–Newton restoration of `c = 0` with `d ≥ 0`; the durations listed in
 /// `frozen` keep their values, and a duration at its bound that a step would push below it
 /// is frozen too (active set).
@@ -311,7 +319,9 @@ fn restore(
         }
     }
     let res = inf_norm(&c);
-    if res <= aim {
+    // Stalled within RESTORE_SLACK of the aim: the integration's own error (near the mass
+    // matrix's bound, some 1e-11 at the search's tolerance).
+    if res <= RESTORE_SLACK * aim {
         return Ok((cur, j));
     }
     Err(OptimumFailure::Restoration { residual: res })
