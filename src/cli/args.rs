@@ -237,7 +237,8 @@ pub enum StartsArg {
     /// Those faster than the best certified optimum so far (the default).
     #[default]
     Faster,
-    /// All of them: about 5× the time, the most thorough answer.
+    /// All of them: about 5× the time; more starts at each node, but the chain that carries
+    /// optima on differs, so its answer can be slower than the default's (README).
     All,
 }
 
@@ -246,7 +247,7 @@ pub enum StartsArg {
 pub struct SearchArgs {
     /// With --optimal: which three-switch solutions the search starts from at each node,
     /// `faster` (than the best certified optimum so far; the default) or `all` (about 5×
-    /// the time, the most thorough answer).
+    /// the time; more starts at each node, but its chain differs and can end slower).
     #[arg(long, value_enum, default_value_t = StartsArg::Faster)]
     pub starts: StartsArg,
     /// With --optimal: where the relay search would end short on a singular arc of order 2

@@ -70,7 +70,9 @@ pub enum Starts {
     #[default]
     Faster,
     /// All of them (one per distinct T and structure): about 5× the time of a
-    /// `sweep --optimal`, for the most thorough answer at a few targets.
+    /// `sweep --optimal`. More starts at each node, but the optima a chain carries on
+    /// differ, so its answer can be slower than the default's (l = 0.6, (2π, 3.770):
+    /// 3.100146 against 2.458992).
     All,
 }
 
