@@ -319,8 +319,7 @@ fn restore(
         }
     }
     let res = inf_norm(&c);
-    // Stalled within RESTORE_SLACK of the aim: the integration's own error (near the mass
-    // matrix's bound, some 1e-11 at the search's tolerance).
+    // Stalled within RESTORE_SLACK of the aim (see there).
     if res <= RESTORE_SLACK * aim {
         return Ok((cur, j));
     }
@@ -692,8 +691,9 @@ fn verified(
     if residual <= opts.residual_tol {
         return Ok((u, residual));
     }
-    // Within a tenth of the bound: the integration's own error at the verification
-    // tolerance is some 1e-11 there.
+    // Aimed at a tenth of the bound (the integration's own error at the verification
+    // tolerance is some 1e-11 there); `restore` accepts up to RESTORE_SLACK times that,
+    // i.e. the bound itself, so the re-simulated residual below is what decides.
     let aim = 0.1 * opts.residual_tol;
     let Ok((p, _)) = restore(arm, e, &Durations::from_relay(&u), verify_tol, aim, &[], 15) else {
         return Ok((u, residual));
