@@ -795,3 +795,65 @@ fn near_the_mass_matrix_bound_the_search_reaches_direct_transcriptions_optimum()
     let r = [x[0] - target[0], x[1], x[2] - target[1], x[3]];
     assert!(r.iter().all(|v| v.abs() < 1e-9), "{r:?}");
 }
+
+/// At l = 0.6, (4π/3, 2π/15), the optimum has a singular arc of M1 inside the motion,
+/// entered and left at −M1⁰: direct transcription (scripts/compare, CasADi + IPOPT,
+/// N = 200, four of six starts) reaches T = 2.305068 with M1 `+ − s −` (off its bounds on
+/// [1.833, 2.201], torque −0.89 … −1.05) and M2 `− +`. From a relay near it (M1's arc
+/// drawn as one pulse of +M1⁰, T 1.5 % long) the search computes it: certified, below
+/// direct transcription by less than its O(h²) error, re-simulated by the reference
+/// integrator, the same for the mirrored target and under a tighter tolerance. (The
+/// default search does not start near it: `solve --optimal` there reports 3.139927.)
+#[test]
+fn near_the_mass_matrix_bound_a_singular_arc_of_m1_inside_the_motion_is_computed() {
+    let arm = Arm::paper().with_l(0.6).unwrap();
+    let target = [
+        4.0 * std::f64::consts::PI / 3.0,
+        2.0 * std::f64::consts::PI / 15.0,
+    ];
+    let e = Endpoints::from_origin(target);
+    let start = |sign: i8| {
+        let m1 = vec![1.08, 1.95, 2.05];
+        regionmap::control::Relay::new(arm.limits(), [sign, -sign], [m1, vec![0.478]], 2.34)
+            .unwrap()
+    };
+    let mut dense = optimal::OptimumOptions::default();
+    dense.certify.samples_per_unit = 4000.0;
+    let o = optimal::optimize(&arm, &e, &start(1), &dense).unwrap();
+    let arc = &o.singular.as_ref().expect("a singular arc").control.arc;
+    assert_eq!(arc.drive, 1);
+    assert_eq!(
+        o.certificate.status,
+        PmpStatus::Extremal,
+        "{:?}",
+        o.certificate.reason
+    );
+    assert!(o.residual <= 1e-9 && o.certificate.hamiltonian_drift < 1e-8);
+    assert!(arc.kelley_min > 0.0);
+    assert!(arc.torque_range[0] > -2.0 && arc.torque_range[1] < 2.0);
+    // The relay it was read from (five pulses of M1 on the arc) is slower.
+    assert!(o.t_final < o.control.t_final() && o.control.t_final() - o.t_final < 1e-3);
+    assert_eq!((arc.sign_before, arc.sign_after), (-1, -1));
+    assert!((arc.t_entry - 1.833).abs() < 0.012 && (arc.t_exit - 2.201).abs() < 0.012);
+    assert!(
+        o.t_final <= 2.305068 && o.t_final > 2.305068 - 1e-4,
+        "{}",
+        o.t_final
+    );
+    assert_eq!(o.switch_counts(), [1, 1]);
+    assert_resimulated_meets(&arm, &o, target);
+    let m = optimal::optimize(&arm, &e.mirrored(), &start(-1), &Default::default()).unwrap();
+    assert!(m.singular.is_some() && (m.t_final - o.t_final).abs() < 1e-9);
+    let tight = optimal::OptimumOptions {
+        tol: Tolerance::uniform(1e-13),
+        ..Default::default()
+    };
+    let t = optimal::optimize(&arm, &e, &start(1), &tight).unwrap();
+    assert!(t.singular.is_some());
+    assert!(
+        (t.t_final - o.t_final).abs() < 1e-9,
+        "{} vs {}",
+        t.t_final,
+        o.t_final
+    );
+}
