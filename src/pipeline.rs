@@ -687,8 +687,8 @@ impl Problem {
             start: self.start,
             target,
         };
-        let answer = Some(answer).filter(|a| sweep::analysable(a))?;
         let pa = parent.as_ref().and_then(get).map(sweep::Search::link);
+        let answer = Some(answer).filter(|a| sweep::searchable(a, pa))?;
         let own = sweep::analyse_node(&self.arm, &e, answer, pa, &oopts).ok()?;
         let nbs: Vec<sweep::Link> = neighbours
             .iter()

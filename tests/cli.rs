@@ -315,6 +315,48 @@ fn no_solution_exits_1_with_status_and_candidates() {
     }
 }
 
+/// Where no three-switch control exists but the chain brings an optimum (l = 0.6, 61×61
+/// lattice: `tests/optimal.rs`, direct transcription 2.584842), `solve --optimal` reports
+/// it and exits 0: JSON `pmp` null and `optimal` beside the failed candidates; the text
+/// says so.
+#[test]
+fn an_optimum_without_a_three_switch_control_exits_0() {
+    let args = [
+        "solve",
+        "--l",
+        "0.6",
+        "--grid",
+        "61",
+        "--target=3.7699111843077517,-5.8643062867009474",
+        "--optimal",
+    ];
+    let out = run(&[&args[..], &["--json"]].concat());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = json(&out);
+    let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+    assert_eq!(keys, ["region", "status", "candidates", "pmp", "optimal"]);
+    assert_eq!(field::<PointStatus>(&v["status"]), PointStatus::Stalled);
+    assert!(v["pmp"].is_null());
+    let t = v["optimal"]["T"].as_f64().unwrap();
+    assert!(t <= 2.584842 && t > 2.584842 - 1e-4, "{t}");
+    assert_eq!(v["optimal"]["pmp_status"], "extremal");
+    let out = run(&args);
+    assert!(out.status.success());
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        s.contains("no mode converged") && s.contains("no three-switch answer"),
+        "{s}"
+    );
+    assert!(
+        s.contains("time-optimal: T = 2.5847") && !s.contains("gap"),
+        "{s}"
+    );
+}
+
 #[test]
 fn starts_needs_optimal_and_a_known_value() {
     for args in [

@@ -242,7 +242,10 @@ fn solve_optimal_equals_the_optimal_sweep_at_grid_points() {
         assert_eq!(oa.switch_counts(), ob.switch_counts());
         assert_eq!(oa.first_sign(), ob.first_sign());
         assert_eq!(oa.certificate.status, ob.certificate.status);
-        assert_eq!(a.pmp.status, b.pmp.status);
+        assert_eq!(
+            a.pmp.as_ref().map(|c| c.status),
+            b.pmp.as_ref().map(|c| c.status)
+        );
         assert_eq!(oa.second_order.status, ob.second_order.status);
         assert_eq!(oa.short, ob.short);
         assert_eq!(oa.bunch, ob.bunch, "point {k}");

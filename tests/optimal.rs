@@ -299,10 +299,9 @@ fn resimulate_singular(arm: &Arm, o: &optimal::Optimum) -> [f64; 4] {
     x
 }
 
-/// What every certified singular optimum of M1 must satisfy: extremal, end conditions,
-/// constant H, Kelley condition, torque inside ±2, below every relay control (which
-/// approach it from above).
-fn assert_singular_m1_optimum(o: &optimal::Optimum) {
+/// The singular arc of a certified singular optimum of M1, checked: extremal, end
+/// conditions, constant H, Kelley condition, torque inside ±2.
+fn certified_m1_arc(o: &optimal::Optimum) -> &optimal::SingularArc {
     let arc = &o.singular.as_ref().expect("a singular arc").control.arc;
     assert_eq!(arc.drive, 1);
     assert_eq!(
@@ -314,6 +313,13 @@ fn assert_singular_m1_optimum(o: &optimal::Optimum) {
     assert!(o.residual <= 1e-9 && o.certificate.hamiltonian_drift < 1e-8);
     assert!(arc.kelley_min > 0.0);
     assert!(arc.torque_range[0] > -2.0 && arc.torque_range[1] < 2.0);
+    arc
+}
+
+/// What every certified singular optimum of M1 must satisfy ([`certified_m1_arc`]), and
+/// below every relay control (which approach it from above).
+fn assert_singular_m1_optimum(o: &optimal::Optimum) {
+    certified_m1_arc(o);
     assert!(o.t_final < o.control.t_final() && o.control.t_final() - o.t_final < 1e-4);
 }
 
@@ -448,6 +454,45 @@ fn a_bunch_with_a_lone_switching_at_its_start_is_solved_without_it() {
 /// the same arc from the relay's own certificate with dense samples, its torque
 /// history re-simulated by another integrator, meets the target; a tighter tolerance
 /// changes T by less than 1e-9; the mirrored target, on its own chain, has the same T.
+/// The singular extremal of `o`'s relay solved again with `per_unit` certificate samples
+/// per unit of time: certified, the same T within 1e-9, and its torque history re-simulated
+/// by the reference integrator meets `target` ([`assert_resimulated_meets`]).
+fn assert_dense_singular_meets(arm: &Arm, o: &optimal::Optimum, target: [f64; 2], per_unit: f64) {
+    let e = Endpoints::from_origin(target);
+    let mut dense = optimal::OptimumOptions::default();
+    dense.certify.samples_per_unit = per_unit;
+    let c = optimal::certify(arm, &e, &o.control, &dense.certify).unwrap();
+    let d =
+        optimal::singular_extremal(arm, &e, &o.control, &c, &dense).expect("a singular extremal");
+    assert_eq!(d.certificate.status, PmpStatus::Extremal);
+    assert!((d.control.t_final - o.t_final).abs() < 1e-9);
+    let resim = optimal::Optimum {
+        t_final: d.control.t_final,
+        certificate: d.certificate.clone(),
+        singular: Some(d),
+        ..o.clone()
+    };
+    assert_resimulated_meets(arm, &resim, target);
+}
+
+/// A certified singular optimum of M1 ([`certified_m1_arc`]) against direct
+/// transcription's (N = 200): the arc where direct transcription has M1 off its bounds (`arc_dt`, to within `mesh`, about one interval),
+/// T at most T_DT and less than 1e-4 below it (T_DT is an upper bound up to its O(h²)
+/// error).
+fn assert_m1_arc_as_dt(o: &optimal::Optimum, t_dt: f64, arc_dt: [f64; 2], mesh: f64) {
+    let arc = certified_m1_arc(o);
+    let near = |a: f64, b: f64| (a - b).abs() < mesh;
+    assert!(
+        near(arc.t_entry, arc_dt[0]) && near(arc.t_exit, arc_dt[1]),
+        "{arc:?}"
+    );
+    assert!(
+        o.t_final <= t_dt && o.t_final > t_dt - 1e-4,
+        "{}",
+        o.t_final
+    );
+}
+
 fn checked_lattice_singular(target: [f64; 2]) -> optimal::Optimum {
     let arm = Arm::paper().with_l(0.2).unwrap();
     let problem = regionmap::pipeline::Problem::builder()
@@ -467,18 +512,7 @@ fn checked_lattice_singular(target: [f64; 2]) -> optimal::Optimum {
         let c = optimal::certify(&arm, &e, &o.control, &opts.certify).unwrap();
         optimal::singular_extremal(&arm, &e, &o.control, &c, opts).expect("a singular extremal")
     };
-    let mut dense = optimal::OptimumOptions::default();
-    dense.certify.samples_per_unit = 4000.0;
-    let d = at(&dense);
-    assert_eq!(d.certificate.status, PmpStatus::Extremal);
-    assert!((d.control.t_final - o.t_final).abs() < 1e-9);
-    let resim = optimal::Optimum {
-        t_final: d.control.t_final,
-        certificate: d.certificate.clone(),
-        singular: Some(d),
-        ..o.clone()
-    };
-    assert_resimulated_meets(&arm, &resim, target);
+    assert_dense_singular_meets(&arm, &o, target, 4000.0);
     let tight = optimal::OptimumOptions {
         tol: Tolerance::uniform(1e-13),
         ..Default::default()
@@ -820,26 +854,11 @@ fn near_the_mass_matrix_bound_a_singular_arc_of_m1_inside_the_motion_is_computed
     let mut dense = optimal::OptimumOptions::default();
     dense.certify.samples_per_unit = 4000.0;
     let o = optimal::optimize(&arm, &e, &start(1), &dense).unwrap();
-    let arc = &o.singular.as_ref().expect("a singular arc").control.arc;
-    assert_eq!(arc.drive, 1);
-    assert_eq!(
-        o.certificate.status,
-        PmpStatus::Extremal,
-        "{:?}",
-        o.certificate.reason
-    );
-    assert!(o.residual <= 1e-9 && o.certificate.hamiltonian_drift < 1e-8);
-    assert!(arc.kelley_min > 0.0);
-    assert!(arc.torque_range[0] > -2.0 && arc.torque_range[1] < 2.0);
+    assert_m1_arc_as_dt(&o, 2.305068, [1.833, 2.201], 0.012);
+    let arc = &o.singular.as_ref().unwrap().control.arc;
+    assert_eq!((arc.sign_before, arc.sign_after), (-1, -1));
     // The relay it was read from (five pulses of M1 on the arc) is slower.
     assert!(o.t_final < o.control.t_final() && o.control.t_final() - o.t_final < 1e-3);
-    assert_eq!((arc.sign_before, arc.sign_after), (-1, -1));
-    assert!((arc.t_entry - 1.833).abs() < 0.012 && (arc.t_exit - 2.201).abs() < 0.012);
-    assert!(
-        o.t_final <= 2.305068 && o.t_final > 2.305068 - 1e-4,
-        "{}",
-        o.t_final
-    );
     assert_eq!(o.switch_counts(), [1, 1]);
     assert_resimulated_meets(&arm, &o, target);
     let m = optimal::optimize(&arm, &e.mirrored(), &start(-1), &Default::default()).unwrap();
@@ -856,4 +875,33 @@ fn near_the_mass_matrix_bound_a_singular_arc_of_m1_inside_the_motion_is_computed
         t.t_final,
         o.t_final
     );
+}
+
+/// At l = 0.6, (3.770, −5.864) on the 61×61 lattice, all eight three-switch modes stall or
+/// end on a constraint; the optimum is continued along the chain from the parent's.
+/// Direct transcription (scripts/compare, CasADi + IPOPT, N = 200, from the section-2
+/// guess): T = 2.584842, M1 `+ − + − s +` (switchings near 1.17, 1.24, 1.29, off its
+/// bounds on [2.436, 2.553]), M2 `− +` (near 1.04).
+#[test]
+fn where_no_three_switch_control_exists_the_optimum_is_continued_along_the_chain() {
+    let arm = Arm::paper().with_l(0.6).unwrap();
+    let problem = Problem::builder().arm(arm).grid(61).build().unwrap();
+    let optimum = |target: [f64; 2]| {
+        let t = problem.solve_optimal(target).unwrap();
+        assert!(t.answer.best().is_none(), "a three-switch solution");
+        let a = t.analysis.expect("an analysis");
+        assert!(a.pmp.is_none());
+        a.optimum.unwrap()
+    };
+    // The lattice node, its coordinates as the lattice computes them.
+    let target = [3.7699111843077517, -5.8643062867009474];
+    let o = optimum(target);
+    assert_m1_arc_as_dt(&o, 2.584842, [2.436, 2.553], 0.013);
+    // Sign changes: the passage − s + through the arc counts as one.
+    assert_eq!(o.switch_counts(), [4, 1]);
+    // Near the mass matrix's bound 4000 samples per unit leave an interpolation error of
+    // 1.2e-9 in the re-simulation.
+    assert_dense_singular_meets(&arm, &o, target, 16000.0);
+    let m = optimum([-target[0], -target[1]]);
+    assert!((m.t_final - o.t_final).abs() < 1e-9);
 }

@@ -53,11 +53,15 @@ pub fn run(a: &SolveArgs) -> Result<u8, CliError> {
         println!("{}", serde_json::to_string_pretty(&v).expect("JSON"));
     } else {
         print!("{}", describe(&t, p.arm(), p.scale()));
-        if let (Some(an), Some(best)) = (&t.analysis, t.answer.best()) {
-            print!("{}", describe_analysis(an, best.times.t_final, p.scale()));
+        if let Some(an) = &t.analysis {
+            let t3 = t.answer.best().map(|b| b.times.t_final);
+            print!("{}", describe_analysis(an, t3, p.scale()));
         }
     }
-    Ok(if t.answer.best.is_some() {
+    // With --optimal, an optimum found answers the question even without a three-switch
+    // solution.
+    let optimum = t.analysis.as_ref().is_some_and(|a| a.optimum.is_ok());
+    Ok(if t.answer.best.is_some() || optimum {
         0
     } else {
         EXIT_NO_SOLUTION

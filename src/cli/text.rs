@@ -64,20 +64,30 @@ pub fn describe(t: &TargetAnswer, arm: &Arm, scale: Option<Scale>) -> String {
     s
 }
 
-/// The certificate and the optimum in words; `t3` is the three-switch answer's T.
-pub fn describe_analysis(a: &Analysis, t3: f64, scale: Option<Scale>) -> String {
+/// The certificate and the optimum in words; `t3` is the three-switch answer's T (`None`
+/// where there is none).
+pub fn describe_analysis(a: &Analysis, t3: Option<f64>, scale: Option<Scale>) -> String {
     let mut s = String::new();
-    let c = &a.pmp;
-    let _ = writeln!(
-        s,
-        "maximum principle, three-switch answer: {} (max violation {:.2e}){}",
-        c.status,
-        c.max_violation,
-        c.reason
-            .as_ref()
-            .map(|r| format!(": {r}"))
-            .unwrap_or_default()
-    );
+    match &a.pmp {
+        Some(c) => {
+            let _ = writeln!(
+                s,
+                "maximum principle, three-switch answer: {} (max violation {:.2e}){}",
+                c.status,
+                c.max_violation,
+                c.reason
+                    .as_ref()
+                    .map(|r| format!(": {r}"))
+                    .unwrap_or_default()
+            );
+        }
+        None => {
+            let _ = writeln!(
+                s,
+                "no three-switch answer: the optimum is continued from the parent's alone"
+            );
+        }
+    }
     match &a.optimum {
         Ok(o) => {
             let first = o.first_sign();
@@ -90,12 +100,16 @@ pub fn describe_analysis(a: &Analysis, t3: f64, scale: Option<Scale>) -> String 
             };
             let _ = writeln!(
                 s,
-                "time-optimal: T = {:.6}{}  (gap of the three-switch answer {:.4} %)",
+                "time-optimal: T = {:.6}{}{}",
                 o.t_final,
                 scale
                     .map(|sc| format!(" ({:.6} s)", o.t_final * sc.time))
                     .unwrap_or_default(),
-                100.0 * (t3 / o.t_final - 1.0)
+                t3.map(|t3| format!(
+                    "  (gap of the three-switch answer {:.4} %)",
+                    100.0 * (t3 / o.t_final - 1.0)
+                ))
+                .unwrap_or_default()
             );
             for d in 0..2 {
                 let arc = o
@@ -203,6 +217,12 @@ pub fn optimal_summary(sweep: &Sweep) -> String {
         .map(|(v, &k)| format!("{k} {v} ({:.1} %)", pct(k)))
         .collect();
     lines.push(format!("  second order: {}", verdicts.join(", ")));
+    let [u, found, certified] = s.unsolved;
+    if u > 0 {
+        lines.push(format!(
+            "  without a three-switch solution: {u} targets; an optimum continued along the chain at {found} ({certified} certified)"
+        ));
+    }
     lines.push(match s.worst_gap {
         Some((g, p)) => format!(
             "  largest gap T/T_opt − 1: {:.2} % at ({:.4}, {:.4})",

@@ -152,7 +152,11 @@ pub fn write_grid_csv<W: Write>(
         let a = p.optimal.as_ref();
         let o = a.and_then(|a| a.optimum.as_ref().ok());
         if optimal {
-            row.push(a.map(|a| a.pmp.status.to_string()).unwrap_or_default());
+            row.push(
+                a.and_then(|a| a.pmp.as_ref())
+                    .map(|c| c.status.to_string())
+                    .unwrap_or_default(),
+            );
             row.push(opt(o.map(|o| o.t_final)));
             row.push(
                 o.map(|o| o.switch_counts()[0].to_string())

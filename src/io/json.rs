@@ -169,7 +169,10 @@ pub fn add_analysis(
     scale: Option<Scale>,
 ) {
     let obj = v.as_object_mut().expect("object");
-    obj.insert("pmp".into(), certificate_json(&a.pmp));
+    obj.insert(
+        "pmp".into(),
+        a.pmp.as_ref().map_or(Value::Null, certificate_json),
+    );
     match &a.optimum {
         Ok(o) => {
             let mut ov = optimum_json(o, scale);
@@ -198,7 +201,8 @@ pub fn add_analysis(
 /// `one_switch_control`, `alpha`, `beta`, `t1`, `t2`, `t3`, `T`, `residual`,
 /// `of_region_kind`, `candidates`, and `seconds` when the arm is in SI units; with an analysis also `pmp`
 /// and `optimal` (with its `control`). Without a solution: `region`, `status` and
-/// `candidates` only.
+/// `candidates`, and with an analysis (an optimum continued from the parent's) `pmp`
+/// (null) and `optimal`.
 ///
 /// ```
 /// use regionmap::{io, pipeline::Problem};
@@ -213,11 +217,16 @@ pub fn answer_json(problem: &Problem, t: &TargetAnswer) -> Value {
     let answer = &t.answer;
     let candidates: Vec<Value> = answer.candidates.iter().map(candidate_json).collect();
     let Some(best) = answer.best() else {
-        return json!({
+        let mut v = json!({
             "region": answer.region.to_string(),
             "status": answer.status(),
             "candidates": candidates,
         });
+        if let Some(a) = &t.analysis {
+            let control = problem.optimal_control(t).map_err(|e| e.to_string());
+            add_analysis(&mut v, a, control, scale);
+        }
+        return v;
     };
     let times = best.times;
     let mut v = json!({

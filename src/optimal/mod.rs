@@ -37,12 +37,14 @@ use crate::control::Relay;
 use crate::integrate::IntegrationError;
 use crate::model::{Arm, Endpoints};
 
-/// The maximum-principle analysis of a three-switch solution: its certificate and the
-/// true optimum searched from it.
+/// The maximum-principle analysis of a target: the certificate of its three-switch
+/// solution and the true optimum searched from it (and from the parent's optima, in a
+/// sweep or a replayed chain).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Analysis {
-    /// Certificate of the three-switch control.
-    pub pmp: Certificate,
+    /// Certificate of the three-switch control; `None` at a target that has none, whose
+    /// optimum is continued from its parent's alone.
+    pub pmp: Option<Certificate>,
     /// The time-optimal control found, or why there is none.
     pub optimum: Result<Optimum, OptimumFailure>,
     /// Distinct certified extremals the search found (different structure or T).
@@ -60,7 +62,7 @@ impl Analysis {
     /// the sweep computes it there (bit for bit: the mirror is exact in binary64).
     pub fn mirrored(&self) -> Self {
         Self {
-            pmp: self.pmp.mirrored(),
+            pmp: self.pmp.as_ref().map(Certificate::mirrored),
             optimum: self
                 .optimum
                 .as_ref()
@@ -81,7 +83,9 @@ impl Analysis {
 
     /// The same analysis without the dense costate samples (for grids).
     pub fn compact(mut self) -> Self {
-        self.pmp.samples = Vec::new();
+        if let Some(p) = &mut self.pmp {
+            p.samples = Vec::new();
+        }
         if let Ok(o) = &mut self.optimum {
             o.compact();
         }
@@ -120,7 +124,7 @@ pub fn analyse(
             .is_ok_and(|o| o.certificate.status.is_certified()),
     );
     Ok(Analysis {
-        pmp,
+        pmp: Some(pmp),
         optimum,
         extremals_found,
         others: Vec::new(),

@@ -29,7 +29,7 @@ pub use lattice::{Lattice, Node};
 use optimum::tree_search;
 pub use optimum::{
     Link, REPAIR_MARGIN, Search, analysable, analyse_node, analyse_sweep, final_analysis, link,
-    repair_optimum, search_node,
+    repair_optimum, search_node, searchable,
 };
 pub use replay::Replay;
 
@@ -480,6 +480,9 @@ pub struct OptimalSummary {
     pub worst_gap: Option<(f64, [f64; 2])>,
     /// The optima found by their second-order verdict (every verdict, 0 included).
     pub second_order: std::collections::BTreeMap<crate::status::SecondOrderStatus, usize>,
+    /// Targets without a three-switch solution (not counted above), of them those with an
+    /// optimum continued along the chain, and of these the certified ones.
+    pub unsolved: [usize; 3],
 }
 
 impl Sweep {
@@ -513,16 +516,28 @@ impl Sweep {
                 .iter()
                 .map(|&v| (v, 0))
                 .collect(),
+            unsolved: [0; 3],
         };
+        for p in &self.points {
+            if p.answer.as_ref().is_none_or(|a| a.best().is_some()) {
+                continue;
+            }
+            let o = p.optimal.as_ref().and_then(|a| a.optimum.as_ref().ok());
+            s.unsolved[0] += 1;
+            s.unsolved[1] += usize::from(o.is_some());
+            s.unsolved[2] += usize::from(o.is_some_and(|o| o.certificate.status.is_certified()));
+        }
         for p in &solved {
             let Some(a) = p.optimal.as_ref() else {
                 continue;
             };
-            s.pmp[match a.pmp.status {
-                PmpStatus::Extremal => 0,
-                PmpStatus::NotExtremal => 1,
-                PmpStatus::Singular => 2,
-            }] += 1;
+            if let Some(c) = &a.pmp {
+                s.pmp[match c.status {
+                    PmpStatus::Extremal => 0,
+                    PmpStatus::NotExtremal => 1,
+                    PmpStatus::Singular => 2,
+                }] += 1;
+            }
             if let Ok(o) = &a.optimum {
                 *s.second_order.entry(o.second_order.status).or_default() += 1;
                 if o.certificate.status.is_certified() {

@@ -34,6 +34,15 @@ pub fn analysable(answer: &Answer) -> bool {
     answer.best().is_some_and(|s| s.times.t_final > 0.0)
 }
 
+/// True when the optimum of a target of three-switch answer `answer` is searched, its
+/// parent handing on `parent`: where the answer is [`analysable`], or where it has no
+/// three-switch solution but the parent has an optimum to continue (at `l = 0.6`, 61×61,
+/// 96 targets have none, all eight modes stalled or on a constraint; the chain brings a
+/// certified optimum to 2 of them).
+pub fn searchable(answer: &Answer, parent: Option<Link>) -> bool {
+    analysable(answer) || (answer.best().is_none() && parent.is_some_and(|p| p.optimum.is_ok()))
+}
+
 /// True when two optima are the same extremal: the same structure and T within 1e-9.
 fn same_optimum(a: &Optimum, b: &Optimum) -> bool {
     a.structure() == b.structure() && (a.t_final - b.t_final).abs() <= 1e-9 * a.t_final.max(1.0)
@@ -89,6 +98,8 @@ pub fn link(a: &Analysis) -> Link<'_> {
 
 /// The analysis of one target: the certificate of its best three-switch control, and the
 /// global search of the module docs (`parent`: what the parent's analysis hands on).
+/// Where the answer has no three-switch solution, no certificate, and the parent's optima
+/// continued alone. Panics where the target is not [`searchable`].
 pub fn analyse_node(
     arm: &Arm,
     e: &Endpoints,
@@ -97,7 +108,15 @@ pub fn analyse_node(
     opts: &OptimumOptions,
 ) -> Result<Analysis, IntegrationError> {
     crate::integrate::with_budget(OPTIMUM_BUDGET, || {
-        let pmp = optimal::certify(arm, e, &best_relay(arm, answer), &opts.certify)?;
+        let pmp = match answer.best() {
+            Some(_) => Some(optimal::certify(
+                arm,
+                e,
+                &best_relay(arm, answer),
+                &opts.certify,
+            )?),
+            None => None,
+        };
         let s = search_within(arm, e, answer, parent, opts)?;
         Ok(Analysis {
             pmp,
@@ -109,7 +128,7 @@ pub fn analyse_node(
 }
 
 /// [`analyse_node`] without the certificate of the three-switch control, on the same
-/// budget.
+/// budget. Panics where the target is not [`searchable`].
 pub fn search_node(
     arm: &Arm,
     e: &Endpoints,
@@ -174,8 +193,8 @@ pub(crate) fn tree_search(
     parent: Option<&Search>,
     opts: &OptimumOptions,
 ) -> Option<Search> {
-    let answer = answer.filter(|a| analysable(a))?;
     let parent = parent.map(Search::link);
+    let answer = answer.filter(|a| searchable(a, parent))?;
     Some(search_node(arm, e, answer, parent, opts).ok()?.compact())
 }
 
@@ -194,9 +213,12 @@ fn search_within(
     parent: Option<Link>,
     opts: &OptimumOptions,
 ) -> Result<Search, IntegrationError> {
-    let best = answer.best().expect("a solved target");
+    let Some(best) = answer.best() else {
+        let p = parent.expect("a searchable target: its parent's optimum");
+        return Ok(from_parent_alone(arm, e, p, opts));
+    };
     let u = best_relay(arm, answer);
-    let mut found = parent.map_or_else(Vec::new, |p| from_parent(arm, e, p, opts));
+    let mut found = parent.map_or_else(Vec::new, |p| from_parent(arm, e, p, opts).0);
     let margin = match opts.starts {
         optimal::Starts::Faster => PROMISING,
         optimal::Starts::All => f64::INFINITY,
@@ -224,14 +246,6 @@ fn search_within(
         }
     }
     let (optimum, extremals_found, others) = pick(found);
-    // Nothing usable: the own search's failure, or its residual as a named failure.
-    let unusable = |r: Result<Optimum, OptimumFailure>| {
-        r.and_then(|o| {
-            Err(OptimumFailure::Restoration {
-                residual: o.residual,
-            })
-        })
-    };
     let optimum = match (optimum, own) {
         (Some(o), _) => Ok(o),
         (None, Some(r)) => unusable(r),
@@ -244,15 +258,50 @@ fn search_within(
     })
 }
 
+/// Nothing usable: the search's failure `r`, or its residual as a named failure.
+fn unusable(r: Result<Optimum, OptimumFailure>) -> Result<Optimum, OptimumFailure> {
+    r.and_then(|o| {
+        Err(OptimumFailure::Restoration {
+            residual: o.residual,
+        })
+    })
+}
+
+/// The search at a target without a three-switch solution: the parent's optima continued
+/// ([`from_parent`]); where none is usable, why the continuation of its best failed.
+fn from_parent_alone(arm: &Arm, e: &Endpoints, p: Link, opts: &OptimumOptions) -> Search {
+    let (found, failure) = from_parent(arm, e, p, opts);
+    let (optimum, extremals_found, others) = pick(found);
+    let optimum = match (optimum, failure) {
+        (Some(o), _) => Ok(o),
+        (None, Some(f)) => Err(f),
+        // Not searchable: the parent has no optimum.
+        (None, None) => p.optimum.clone(),
+    };
+    Search {
+        optimum,
+        extremals_found,
+        others,
+    }
+}
+
 /// The parent's optima continued to `e`: its best by [`optimal::continue_optimum`], the
 /// others in their own structure (no needles), kept where they stay certified and no
-/// optimum of their structure is certified here already.
-fn from_parent(arm: &Arm, e: &Endpoints, p: Link, opts: &OptimumOptions) -> Vec<Optimum> {
+/// optimum of their structure is certified here already; and why the continuation of its
+/// best is not usable (`None` where it is, or where the parent has no optimum).
+fn from_parent(
+    arm: &Arm,
+    e: &Endpoints,
+    p: Link,
+    opts: &OptimumOptions,
+) -> (Vec<Optimum>, Option<OptimumFailure>) {
     let mut found = Vec::new();
-    if let Ok(po) = p.optimum
-        && let Ok(o) = optimal::continue_optimum(arm, e, po, opts)
-    {
-        keep(&mut found, o, opts);
+    let mut failure = None;
+    if let Ok(po) = p.optimum {
+        match optimal::continue_optimum(arm, e, po, opts) {
+            Ok(o) if o.residual <= opts.residual_tol => keep(&mut found, o, opts),
+            r => failure = unusable(r).err(),
+        }
     }
     let in_structure = opts.without_needles();
     for c in p.others {
@@ -265,7 +314,7 @@ fn from_parent(arm: &Arm, e: &Endpoints, p: Link, opts: &OptimumOptions) -> Vec<
             keep(&mut found, o, opts);
         }
     }
-    found
+    (found, failure)
 }
 
 /// A neighbour's relay optimum, restored to a target, is optimised there only when it is
@@ -428,8 +477,9 @@ pub fn analyse_sweep(
         target: points[k].phi,
     };
     let analysed = |answer: Option<&Answer>, parent: Option<&Analysis>, k: usize| {
-        let answer = answer.filter(|a| analysable(a))?;
-        analyse_node(&arm, &endpoints(k), answer, parent.map(link), opts)
+        let parent = parent.map(link);
+        let answer = answer.filter(|a| searchable(a, parent))?;
+        analyse_node(&arm, &endpoints(k), answer, parent, opts)
             .ok()
             .map(|a| Box::new(a.compact()))
     };
