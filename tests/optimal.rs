@@ -353,11 +353,23 @@ fn checked_singular_optimum(target: [f64; 2]) -> optimal::Optimum {
     let ms = m.singular.as_ref().expect("a singular arc, mirrored");
     assert!((m.t_final - o.t_final).abs() < 1e-9);
     assert!((ms.control.arc.t_entry - arc.t_entry).abs() < 1e-7);
+    assert_tighter_tolerance_agrees(&arm, &e, &u, &o);
+    o
+}
+
+/// The singular optimum `o` found again from `start` at the integration tolerance 1e-13:
+/// singular, T within 1e-9 (convergence under a tighter tolerance).
+fn assert_tighter_tolerance_agrees(
+    arm: &Arm,
+    e: &Endpoints,
+    start: &regionmap::control::Relay,
+    o: &optimal::Optimum,
+) {
     let tight = optimal::OptimumOptions {
         tol: Tolerance::uniform(1e-13),
         ..Default::default()
     };
-    let t = optimal::optimize(&arm, &e, &u, &tight).unwrap();
+    let t = optimal::optimize(arm, e, start, &tight).unwrap();
     assert!(t.singular.is_some());
     assert!(
         (t.t_final - o.t_final).abs() < 1e-9,
@@ -365,7 +377,6 @@ fn checked_singular_optimum(target: [f64; 2]) -> optimal::Optimum {
         t.t_final,
         o.t_final
     );
-    o
 }
 
 #[test]
@@ -863,18 +874,7 @@ fn near_the_mass_matrix_bound_a_singular_arc_of_m1_inside_the_motion_is_computed
     assert_resimulated_meets(&arm, &o, target);
     let m = optimal::optimize(&arm, &e.mirrored(), &start(-1), &Default::default()).unwrap();
     assert!(m.singular.is_some() && (m.t_final - o.t_final).abs() < 1e-9);
-    let tight = optimal::OptimumOptions {
-        tol: Tolerance::uniform(1e-13),
-        ..Default::default()
-    };
-    let t = optimal::optimize(&arm, &e, &start(1), &tight).unwrap();
-    assert!(t.singular.is_some());
-    assert!(
-        (t.t_final - o.t_final).abs() < 1e-9,
-        "{} vs {}",
-        t.t_final,
-        o.t_final
-    );
+    assert_tighter_tolerance_agrees(&arm, &e, &start(1), &o);
 }
 
 /// At l = 0.6, (3.770, −5.864) on the 61×61 lattice, all eight three-switch modes stall or

@@ -108,15 +108,10 @@ pub fn analyse_node(
     opts: &OptimumOptions,
 ) -> Result<Analysis, IntegrationError> {
     crate::integrate::with_budget(OPTIMUM_BUDGET, || {
-        let pmp = match answer.best() {
-            Some(_) => Some(optimal::certify(
-                arm,
-                e,
-                &best_relay(arm, answer),
-                &opts.certify,
-            )?),
-            None => None,
-        };
+        let pmp = answer
+            .best()
+            .map(|_| optimal::certify(arm, e, &best_relay(arm, answer), &opts.certify))
+            .transpose()?;
         let s = search_within(arm, e, answer, parent, opts)?;
         Ok(Analysis {
             pmp,
