@@ -145,9 +145,7 @@ fn at_l_0_5_the_optimum_switches_twice_on_each_drive() {
     assert!(o.certificate.hamiltonian_drift < 1e-8);
     assert!(o.residual <= 1e-9);
     // Independent re-simulation of the reported control.
-    let x = integrate::final_state(&arm, e.x0(), &o.control, Tolerance::uniform(1e-14)).unwrap();
-    let r = [x[0] - 1.0, x[1], x[2] - 2.0, x[3]];
-    assert!(r.iter().all(|v| v.abs() < 1e-9), "{r:?}");
+    assert_relay_meets(&arm, &o, [1.0, 2.0]);
     // Rest to rest: the momentum law ∫M1 = 0.
     assert!(o.control.m1_integral(o.t_final).abs() < 1e-9);
 }
@@ -324,6 +322,14 @@ fn assert_singular_m1_optimum(o: &optimal::Optimum) {
 }
 
 /// [`resimulate_singular`] of `o` (with dense samples) meets `target` within 1e-9.
+/// `o`'s relay from rest at the origin, re-simulated at 1e-14, ends at `target` at rest
+/// to 1e-9.
+fn assert_relay_meets(arm: &Arm, o: &optimal::Optimum, target: [f64; 2]) {
+    let x = integrate::final_state(arm, [0.0; 4], &o.control, Tolerance::uniform(1e-14)).unwrap();
+    let r = [x[0] - target[0], x[1], x[2] - target[1], x[3]];
+    assert!(r.iter().all(|v| v.abs() < 1e-9), "{r:?}");
+}
+
 fn assert_resimulated_meets(arm: &Arm, o: &optimal::Optimum, target: [f64; 2]) {
     let x = resimulate_singular(arm, o);
     let r = [x[0] - target[0], x[1], x[2] - target[1], x[3]];
@@ -813,6 +819,21 @@ fn the_end_costate_over_h_is_the_gradient_of_the_minimum_time() {
     }
 }
 
+/// `Problem::solve_optimal`'s optimum at `target` for `arm` (what `solve --optimal`
+/// reports), asserted certified.
+fn certified_optimum_of_solve(arm: Arm, target: [f64; 2]) -> optimal::Optimum {
+    let t = Problem::builder()
+        .arm(arm)
+        .build()
+        .unwrap()
+        .solve_optimal(target)
+        .unwrap();
+    let o = t.analysis.unwrap().optimum.unwrap();
+    let status = &o.certificate;
+    assert!(status.status.is_certified(), "{:?}", status.reason);
+    o
+}
+
 /// Near the mass matrix's bound (l = 0.6 of at most 0.667) restorations stall at the
 /// integration's own error, just above their aim; accepted within a factor of 10, the
 /// chain keeps its optimum and `solve --optimal` at (2π, 3.770) reaches direct
@@ -822,23 +843,66 @@ fn the_end_costate_over_h_is_the_gradient_of_the_minimum_time() {
 fn near_the_mass_matrix_bound_the_search_reaches_direct_transcriptions_optimum() {
     let arm = Arm::paper().with_l(0.6).unwrap();
     let target = [std::f64::consts::TAU, 3.7699111843077517];
-    let t = Problem::builder()
-        .arm(arm)
-        .build()
-        .unwrap()
-        .solve_optimal(target)
-        .unwrap();
-    let o = t.analysis.unwrap().optimum.unwrap();
-    assert!(
-        o.certificate.status.is_certified(),
-        "{:?}",
-        o.certificate.reason
-    );
+    let o = certified_optimum_of_solve(arm, target);
     assert!(o.singular.is_none());
     assert!(o.t_final <= 2.459007 + 1e-4, "{}", o.t_final);
-    let x = integrate::final_state(&arm, [0.0; 4], &o.control, Tolerance::uniform(1e-14)).unwrap();
-    let r = [x[0] - target[0], x[1], x[2] - target[1], x[3]];
-    assert!(r.iter().all(|v| v.abs() < 1e-9), "{r:?}");
+    assert_relay_meets(&arm, &o, target);
+}
+
+/// Direct transcription's optimum at l = 0.6, (2π, 2π/15) (scripts/compare, CasADi + IPOPT,
+/// N = 200, the same from all six starts, `docs/compare-dt-l0.6-homotopy.txt`).
+const DT_L06_2PI: f64 = 2.596475;
+
+/// Its control read off the transcription's mesh (h = 0.013): M1 `+ −`, M2 `− + − + − +`,
+/// with M1's switching and M2's third 0.0001 apart; `sign` = +1 for the target, −1 for
+/// the mirrored one.
+fn dt_relay_l06_2pi(arm: &Arm, sign: i8) -> regionmap::control::Relay {
+    let m2 = vec![0.4742, 1.0004, 1.2983, 1.5761, 1.9793];
+    regionmap::control::Relay::new(arm.limits(), [sign, -sign], [vec![1.2982], m2], 2.59647)
+        .unwrap()
+}
+
+/// Near the mass matrix's bound the end state is so sensitive to the switchings that
+/// direct transcription's control, rounded to its mesh, misses the target by 1.65 (in
+/// velocity) and one Gauss–Newton restoration from it stalls (at 0.47): the restoration
+/// goes on along the homotopy c(d) = (1 − λ) c(d₀) and the search certifies direct
+/// transcription's optimum, within its O(h²) error, with its switching counts; the
+/// mirrored target gives the same T, and the control re-simulated at 1e-14 meets it.
+#[test]
+fn near_the_mass_matrix_bound_a_start_far_off_the_target_is_restored_along_a_homotopy() {
+    let arm = Arm::paper().with_l(0.6).unwrap();
+    let target = [std::f64::consts::TAU, 2.0 * std::f64::consts::PI / 15.0];
+    let e = Endpoints::from_origin(target);
+    let u = dt_relay_l06_2pi(&arm, 1);
+    let miss = integrate::end_residual(&arm, &e, &u, Tolerance::uniform(1e-12)).unwrap();
+    assert!(miss > 1.0, "{miss}");
+    let o = optimal::optimize(&arm, &e, &u, &Default::default()).unwrap();
+    assert_eq!(o.certificate.status, PmpStatus::Extremal);
+    assert!((o.t_final - DT_L06_2PI).abs() < 1e-4, "{}", o.t_final);
+    assert_eq!(o.switch_counts(), [1, 5]);
+    assert_relay_meets(&arm, &o, target);
+    let m = optimal::optimize(
+        &arm,
+        &e.mirrored(),
+        &dt_relay_l06_2pi(&arm, -1),
+        &Default::default(),
+    )
+    .unwrap();
+    let mirror_gap = (m.t_final - o.t_final).abs();
+    assert!(mirror_gap < 1e-9, "{mirror_gap}");
+}
+
+/// The same target through `solve --optimal`'s search (`Problem::solve_optimal`): a start
+/// of its chain that one restoration could not bring to its node is restored along the
+/// homotopy, and the search reaches direct transcription's optimum (before: 3.171514, a
+/// slower local minimum, 22 % above).
+#[test]
+fn near_the_mass_matrix_bound_the_search_reaches_the_optimum_a_homotopy_restores() {
+    let arm = Arm::paper().with_l(0.6).unwrap();
+    let target = [std::f64::consts::TAU, 2.0 * std::f64::consts::PI / 15.0];
+    let o = certified_optimum_of_solve(arm, target);
+    assert!(o.t_final <= DT_L06_2PI + 1e-4, "{}", o.t_final);
+    assert_relay_meets(&arm, &o, target);
 }
 
 /// At l = 0.6, (4π/3, 2π/15), the optimum has a singular arc of M1 inside the motion,

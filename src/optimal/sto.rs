@@ -259,8 +259,85 @@ fn restore(
     frozen: &[usize],
     max_iter: usize,
 ) -> Result<(Durations, DMatrix<f64>), OptimumFailure> {
+    let goal = Goal { shift: None, aim };
+    restore_toward(arm, e, dur, tol, goal, frozen, max_iter)
+}
+
+/// What a restoration solves: `c(d) = shift` (`c = 0` without one) to within `aim`.
+#[derive(Clone, Copy)]
+struct Goal<'a> {
+    shift: Option<&'a DVector<f64>>,
+    aim: f64,
+}
+
+/// The homotopy's first step in λ, its largest step, and the factor a step grows by after
+/// a stage that converged.
+const HOMOTOPY_STEPS: (f64, f64, f64) = (0.125, 0.25, 1.5);
+
+/// The residual each intermediate stage of the homotopy is restored to (its final stage
+/// aims at the restoration's own aim).
+const HOMOTOPY_STAGE_AIM: f64 = 1e-6;
+
+/// [`restore`] from a start whose end state is far from the target, along the Newton
+/// homotopy `c(d) = (1 − λ) c(d₀)`, λ from 0 (where the start `d₀` solves it) to 1:
+/// near the mass matrix's bound the end state is so sensitive to the switchings that one
+/// Gauss–Newton restoration from a start some way off stalls (l = 0.6, (2π, 2π/15):
+/// direct transcription's control rounded to its mesh misses the target by 1.65, and
+/// Gauss–Newton stops at 0.47), while stages of at most a quarter of the way converge.
+/// A stage that fails halves the step once; a second failure gives up (the path ends
+/// where a duration reaches 0, or at a fold). At most 17 stages.
+fn restore_by_homotopy(
+    arm: &Arm,
+    e: &Endpoints,
+    dur: &Durations,
+    tol: Tolerance,
+    aim: f64,
+) -> Result<(Durations, DMatrix<f64>), OptimumFailure> {
+    let (c0, _) = constraints(arm, e, dur, tol)?;
+    let (first, largest, growth) = HOMOTOPY_STEPS;
+    let (mut cur, mut lambda, mut step, mut halved) = (dur.clone(), 0.0_f64, first, false);
+    loop {
+        let next = (lambda + step).min(1.0);
+        let shift = &c0 * (1.0 - next);
+        let goal = if next < 1.0 {
+            Goal {
+                shift: Some(&shift),
+                aim: HOMOTOPY_STAGE_AIM.max(aim),
+            }
+        } else {
+            Goal { shift: None, aim }
+        };
+        match restore_toward(arm, e, &cur, tol, goal, &[], 15) {
+            Ok(done) if next >= 1.0 => return Ok(done),
+            Ok((d, _)) => {
+                (cur, lambda) = (d, next);
+                step = (step * growth).min(largest);
+            }
+            Err(err) if halved => return Err(err),
+            Err(_) => (step, halved) = (0.5 * step, true),
+        }
+    }
+}
+
+/// [`restore`] toward `goal`.
+fn restore_toward(
+    arm: &Arm,
+    e: &Endpoints,
+    dur: &Durations,
+    tol: Tolerance,
+    goal: Goal,
+    frozen: &[usize],
+    max_iter: usize,
+) -> Result<(Durations, DMatrix<f64>), OptimumFailure> {
+    let Goal { shift, aim } = goal;
+    let constraints = |d: &Durations| {
+        constraints(arm, e, d, tol).map(|(c, j)| match shift {
+            Some(s) => (c - s, j),
+            None => (c, j),
+        })
+    };
     let mut cur = dur.clone();
-    let (mut c, mut j) = constraints(arm, e, &cur, tol)?;
+    let (mut c, mut j) = constraints(&cur)?;
     for _ in 0..max_iter {
         let res = inf_norm(&c);
         if res <= aim {
@@ -298,7 +375,7 @@ fn restore(
                 .map(|(v, s)| (v + alpha * s).max(0.0))
                 .collect();
             let cand = cur.with_flat(&trial);
-            match constraints(arm, e, &cand, tol) {
+            match constraints(&cand) {
                 Ok((c2, j2)) => (inf_norm(&c2) < res).then_some((cand, c2, j2)),
                 Err(err) => {
                     failure = Some(err);
@@ -627,7 +704,9 @@ fn search(
     search_from(arm, e, point, opts, singular, Limits::default_for(opts))
 }
 
-/// `start` (normalised) restored to the end conditions of `e`, with the Jacobian there.
+/// `start` (normalised) restored to the end conditions of `e`, with the Jacobian there: by
+/// [`restore`], else, where that stalls, by [`restore_by_homotopy`] (the failure reported
+/// is the first one's).
 fn restored_start(
     arm: &Arm,
     e: &Endpoints,
@@ -635,16 +714,13 @@ fn restored_start(
     opts: &OptimumOptions,
 ) -> Result<(Durations, DMatrix<f64>), OptimumFailure> {
     let aim = 1e-2 * opts.residual_tol;
-    let start = normalized(start);
-    restore(
-        arm,
-        e,
-        &Durations::from_relay(&start),
-        opts.tol,
-        aim,
-        &[],
-        15,
-    )
+    let start = Durations::from_relay(&normalized(start));
+    match restore(arm, e, &start, opts.tol, aim, &[], 15) {
+        Err(plain @ OptimumFailure::Restoration { .. }) => {
+            restore_by_homotopy(arm, e, &start, opts.tol, aim).map_err(|_| plain)
+        }
+        done => done,
+    }
 }
 
 /// [`optimize`] in the structure of `start` (no needles, no singular completion), given
