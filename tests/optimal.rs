@@ -941,6 +941,38 @@ fn near_the_mass_matrix_bound_a_singular_arc_of_m1_inside_the_motion_is_computed
     assert_tighter_tolerance_agrees(&arm, &e, &start(1), &o);
 }
 
+/// At l = 0.6, (5.445, 2.094) (the 31×31 lattice's (26π/15, 2π/3)), direct transcription
+/// (N = 200, `docs/compare-dt-l0.6-band.txt`) reaches T = 2.456667 with M1 `+ − s +`, off
+/// its bounds on about [2.322, 2.432], and M2 `− + − +`. From a relay read off it (M1's
+/// arc drawn as −M1⁰ and then +M1⁰, T as direct transcription's), the relay search bunches
+/// M1's switchings there; the singular shooting's Newton stalls just above its aim
+/// (1.5e-11 against 1e-11) and its root, shot at 1e-12, misses the end conditions by
+/// 8.3e-9 re-simulated at the verification tolerance: accepted within the restoration's
+/// slack and solved again at that tolerance, it is certified, below direct transcription
+/// by less than its O(h²) error, re-simulated by the reference integrator, the same for
+/// the mirrored target and under a tighter tolerance.
+#[test]
+fn near_the_mass_matrix_bound_a_singular_arc_of_m1_before_a_last_bang_arc_is_computed() {
+    let arm = Arm::paper().with_l(0.6).unwrap();
+    let target = [5.445427266222308, 2.0943951023931953];
+    let e = Endpoints::from_origin(target);
+    let start = |sign: i8| {
+        let (m1, m2) = (vec![1.1764, 2.3987], vec![0.4748, 1.00725, 1.1668]);
+        regionmap::control::Relay::new(arm.limits(), [sign, -sign], [m1, m2], 2.45667).unwrap()
+    };
+    let mut dense = optimal::OptimumOptions::default();
+    dense.certify.samples_per_unit = 4000.0;
+    let o = optimal::optimize(&arm, &e, &start(1), &dense).unwrap();
+    assert_m1_arc_as_dt(&o, 2.456667, [2.322, 2.432], 0.012);
+    let arc = &o.singular.as_ref().unwrap().control.arc;
+    assert_eq!((arc.sign_before, arc.sign_after), (-1, 1));
+    assert_eq!(o.switch_counts(), [2, 3]); // direct transcription's sign changes
+    assert_resimulated_meets(&arm, &o, target);
+    let m = optimal::optimize(&arm, &e.mirrored(), &start(-1), &Default::default()).unwrap();
+    assert!(m.singular.is_some() && (m.t_final - o.t_final).abs() < 1e-9);
+    assert_tighter_tolerance_agrees(&arm, &e, &start(1), &o);
+}
+
 /// At l = 0.6, (3.770, −5.864) on the 61×61 lattice, all eight three-switch modes stall or
 /// end on a constraint; the optimum is continued along the chain from the parent's.
 /// Direct transcription (scripts/compare, CasADi + IPOPT, N = 200, from the section-2

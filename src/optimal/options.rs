@@ -186,3 +186,12 @@ impl OptimumOptions {
         self.certify.validate()
     }
 }
+
+/// A restoration, or a singular shooting's Newton, that stalls above its aim but within
+/// this factor of it is accepted: near the mass matrix's bound the integration's own error
+/// at the search's tolerance is of the order of the aim (l = 0.6: restorations that stall
+/// at 1.0e-11 to 2.5e-11 against an aim of 1e-11, a shooting at 1.5e-11), while every
+/// reported residual is judged by the verifying re-simulation. At l = 0.2 and 0.5 it
+/// changed no output measured (the 150 comparison targets, the optimal sweeps 31×31 and
+/// 61×61), for the restorations and the shooting alike.
+pub(crate) const RESTORE_SLACK: f64 = 10.0;

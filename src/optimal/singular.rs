@@ -24,7 +24,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::certificate::{Certificate, CostateSample, PmpStatus, SwitchWindows, hamiltonian_drift};
-use super::options::OptimumOptions;
+use super::options::{OptimumOptions, RESTORE_SLACK};
 use crate::control::{ArcKind, Control, DriveArc, Piece, Relay, Structure};
 use crate::integrate::dop853::{self, Flow, Options, Rhs};
 use crate::integrate::verification_tol;
@@ -1026,10 +1026,10 @@ fn oriented_residual(mut r: Vec<f64>, o: f64) -> Vec<f64> {
     r
 }
 
-/// Newton on the shooting residual of `shape` from the unknowns `p`, then the check;
-/// `None` after `slow_steps` slow steps in a row ([`SLOW_STEPS`]). Newton works on the
-/// [`oriented_unknowns`] and [`oriented_residual`], so that its differences and steps
-/// are the same for mirrored targets.
+/// Newton on the shooting residual of `shape` from the unknowns `p`
+/// ([`newton_on_shape`]), then the check; where the check's re-simulation misses the end
+/// conditions, Newton again at the re-simulation's tolerance, and the better of the two.
+/// `None` where the first Newton fails or is slow (`slow_steps`, [`SLOW_STEPS`]).
 fn solve_shape(
     arm: &Arm,
     e: &Endpoints,
@@ -1038,9 +1038,58 @@ fn solve_shape(
     opts: &OptimumOptions,
     slow_steps: usize,
 ) -> Option<SingularSolution> {
-    let tol = opts.tol;
     let aim = 1e-2 * opts.residual_tol;
-    let n = shape.n();
+    let root = newton_on_shape(arm, e, shape, p, opts.tol, aim, slow_steps)?;
+    let s = check(arm, e, shape, &root, opts)?;
+    if s.residual <= opts.residual_tol {
+        return Some(s);
+    }
+    // The re-simulation misses: solved again at its own tolerance (as `verified` restores
+    // a relay there; near the mass matrix's bound the integration at 1e-12 ends some
+    // 1e-8 off), aiming at a tenth of the bound.
+    let tight = verification_tol(opts.tol);
+    let polish = newton_on_shape(
+        arm,
+        e,
+        shape,
+        root.p,
+        tight,
+        0.1 * opts.residual_tol,
+        slow_steps,
+    );
+    let better = polish.and_then(|mut q| {
+        q.iterations += root.iterations;
+        check(arm, e, shape, &q, opts)
+    });
+    Some(match better {
+        Some(b) if b.residual < s.residual => b,
+        _ => s,
+    })
+}
+
+/// A root of a [`Shape`]'s shooting residual: its unknowns, the Newton iterations it took,
+/// the Jacobian's conditioning and the largest switching-function residual.
+struct ShapeRoot {
+    p: Vec<f64>,
+    iterations: usize,
+    cond: f64,
+    switch_residual: f64,
+}
+
+/// Newton on `shape`'s shooting residual from `p`, integrating at `tol`, to `aim`
+/// (accepted within [`RESTORE_SLACK`] of it where it stalls); `None` where it fails or
+/// converges slowly (`slow_steps` steps in a row that do not quarter the residual). It
+/// works on the [`oriented_unknowns`] and [`oriented_residual`], so that its differences
+/// and steps are the same for mirrored targets.
+fn newton_on_shape(
+    arm: &Arm,
+    e: &Endpoints,
+    shape: &Shape,
+    p: Vec<f64>,
+    tol: Tolerance,
+    aim: f64,
+    slow_steps: usize,
+) -> Option<ShapeRoot> {
     let o = e.orientation();
     let eval = |p: &[f64]| -> Option<Vec<f64>> {
         if !shape.ordered(p) {
@@ -1061,28 +1110,12 @@ fn solve_shape(
             break;
         }
         iterations += 1;
-        // Forward-difference Jacobian.
-        let mut jac = DMatrix::zeros(n, n);
-        for j in 0..n {
-            let h = 1e-7 * p[j].abs().max(1.0);
-            let mut q = p.clone();
-            q[j] += h;
-            // Forward, or backward where the forward point breaks the ordering.
-            let (rq, sign) = match eval(&q) {
-                Some(v) => (v, 1.0),
-                None => {
-                    q[j] = p[j] - h;
-                    (eval(&q)?, -1.0)
-                }
-            };
-            for i in 0..n {
-                jac[(i, j)] = sign * (rq[i] - r[i]) / h;
-            }
-        }
+        let jac = forward_jacobian(&eval, &p, &r)?;
         let (step, c) = min_norm_solve(&jac, &(-DVector::from_column_slice(&r)), 1e-14)?;
         cond = c;
         let r0 = max_abs(&r);
-        let (_, (q, rq)) = backtrack(11, |alpha| {
+        // No step that lowers the residual: stalled (judged below).
+        let Some((_, (q, rq))) = backtrack(11, |alpha| {
             let q: Vec<f64> = p
                 .iter()
                 .zip(step.iter())
@@ -1090,19 +1123,53 @@ fn solve_shape(
                 .collect();
             let rq = eval(&q)?;
             (max_abs(&rq) < r0).then_some((q, rq))
-        })?;
+        }) else {
+            break;
+        };
         p = q;
         r = rq;
         slow = if max_abs(&r) > 0.25 * r0 { slow + 1 } else { 0 };
         if slow >= slow_steps {
-            return None;
+            break;
         }
     }
-    if max_abs(&r) > aim {
+    if max_abs(&r) > RESTORE_SLACK * aim {
         return None;
     }
-    let p = oriented_unknowns(p, o);
-    check(arm, e, shape, &p, opts, iterations, cond, max_abs(&r[4..]))
+    let switch_residual = max_abs(&r[4..]);
+    Some(ShapeRoot {
+        p: oriented_unknowns(p, o),
+        iterations,
+        cond,
+        switch_residual,
+    })
+}
+
+/// Forward-difference Jacobian of `eval` at `p` (where `eval(p) = r`), backward in a
+/// column whose forward point breaks the ordering.
+fn forward_jacobian(
+    eval: &impl Fn(&[f64]) -> Option<Vec<f64>>,
+    p: &[f64],
+    r: &[f64],
+) -> Option<DMatrix<f64>> {
+    let n = p.len();
+    let mut jac = DMatrix::zeros(r.len(), n);
+    for j in 0..n {
+        let h = 1e-7 * p[j].abs().max(1.0);
+        let mut q = p.to_vec();
+        q[j] += h;
+        let (rq, sign) = match eval(&q) {
+            Some(v) => (v, 1.0),
+            None => {
+                q[j] = p[j] - h;
+                (eval(&q)?, -1.0)
+            }
+        };
+        for i in 0..r.len() {
+            jac[(i, j)] = sign * (rq[i] - r[i]) / h;
+        }
+    }
+    Some(jac)
 }
 
 /// Re-simulates the shooting solution at the verification tolerance and certifies it.
@@ -1111,12 +1178,15 @@ fn check(
     arm: &Arm,
     e: &Endpoints,
     shape: &Shape,
-    p: &[f64],
+    root: &ShapeRoot,
     opts: &OptimumOptions,
-    iterations: usize,
-    conditioning: f64,
-    switch_residual: f64,
 ) -> Option<SingularSolution> {
+    let ShapeRoot {
+        ref p,
+        iterations,
+        cond: conditioning,
+        switch_residual,
+    } = *root;
     let t_final = p[4];
     let dt = sample_step(t_final, opts);
     let pass = shoot(arm, e, shape, p, verification_tol(opts.tol), dt)?;

@@ -17,7 +17,7 @@ use thiserror::Error;
 
 use super::bunch::{Bunch, bunch};
 use super::certificate::{Certificate, PmpStatus, SwitchWindows, certify, normalized};
-use super::options::OptimumOptions;
+use super::options::{OptimumOptions, RESTORE_SLACK};
 use super::second_order::{SecondOrder, SecondOrderStatus, second_order};
 use super::singular::{SingularSolution, continued_singular, singular_extremal};
 use super::switching::{Durations, constraints};
@@ -238,14 +238,6 @@ pub const TABLE_AIM: f64 = 1e-7;
 fn inf_norm(v: &DVector<f64>) -> f64 {
     v.iter().fold(0.0, |m, x| m.max(x.abs()))
 }
-
-/// A restoration that stalls above its aim but within this factor of it is accepted: near
-/// the mass matrix's bound the integration's own error at the search's tolerance is of
-/// the order of the aim (l = 0.6: restorations that stall at 1.0e-11 to 2.5e-11 against
-/// an aim of 1e-11), while every reported residual is judged by the verifying
-/// re-simulation. At l = 0.2 and 0.5 it changed no output measured (the 150 comparison
-/// targets, the optimal sweeps 31×31 and 61×61).
-const RESTORE_SLACK: f64 = 10.0;
 
 /// Minimum-norm Gauss–Newton restoration of `c = 0` with `d ≥ 0`; the durations listed in
 /// `frozen` keep their values, and a duration at its bound that a step would push below it
