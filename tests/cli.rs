@@ -13,6 +13,14 @@ fn run(args: &[&str]) -> Output {
         .expect("binary runs")
 }
 
+/// [`run`], asserted to exit 0 (the message names the arguments and quotes stderr).
+fn run_ok(args: &[&str]) -> Output {
+    let out = run(args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{args:?}: {err}");
+    out
+}
+
 fn json(out: &Output) -> Value {
     serde_json::from_slice(&out.stdout)
         .unwrap_or_else(|e| panic!("not JSON ({e}): {}", String::from_utf8_lossy(&out.stdout)))
@@ -29,12 +37,7 @@ fn data(name: &str) -> String {
 
 #[test]
 fn solve_json_reproduces_4_4() {
-    let out = run(&["solve", "--target", "1,2", "--json"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = run_ok(&["solve", "--target", "1,2", "--json"]);
     let v = json(&out);
     let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
     assert_eq!(
@@ -87,12 +90,7 @@ fn solve_json_reproduces_4_4() {
 #[test]
 fn params_give_consistently_scaled_seconds() {
     let p = data("paper-4.1.toml");
-    let out = run(&["solve", "--target", "1,2", "--json", "--params", &p]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = run_ok(&["solve", "--target", "1,2", "--json", "--params", &p]);
     let v = json(&out);
     // NOTES, erratum 1: t[s] = t' · sqrt(m L1² / M2⁰) = t' · √10, so T = 6.789 s, not 4.802 s.
     let t = v["seconds"]["T"].as_f64().unwrap();
@@ -102,7 +100,7 @@ fn params_give_consistently_scaled_seconds() {
     assert!((t1 - 1.073485 * 10f64.sqrt()).abs() < 2e-6);
     // The optimum's bunch of switchings (an order-2 arc of M2 at this target, approached
     // by a relay certified within tolerance, or ending short) in seconds too: the same √10.
-    let out = run(&[
+    let out = run_ok(&[
         "solve",
         "--target=-5.918248,-3.497326",
         "--optimal",
@@ -110,7 +108,6 @@ fn params_give_consistently_scaled_seconds() {
         "--params",
         &p,
     ]);
-    assert!(out.status.success());
     let o = &json(&out)["optimal"];
     assert_eq!(o["bunch"]["order"], 2, "{o}");
     for k in ["from", "to"] {
@@ -134,12 +131,7 @@ fn solve_json_gives_the_gradient_of_the_minimum_time() {
         let t = format!("--target={},{}", target[0], target[1]);
         let mut args = vec!["solve", t.as_str(), "--optimal", "--json"];
         args.extend(extra);
-        let out = run(&args);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        let out = run_ok(&args);
         json(&out)["optimal"].clone()
     };
     let x = [1.0, 2.0];
@@ -190,12 +182,7 @@ fn equal_torques_and_a_rotated_start_solve() {
             "solve", "--target", "0,2", "--json", "--m1-max", "1", "--l", "0",
         ],
     ] {
-        let out = run(&args);
-        assert!(
-            out.status.success(),
-            "{args:?}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        let out = run_ok(&args);
         let v = json(&out);
         let r = v["residual"].as_f64().unwrap();
         assert!(r <= 1e-10, "{args:?}: residual {r}");
@@ -275,8 +262,7 @@ fn a_zero_torque_in_params_exits_2() {
 
 #[test]
 fn text_output_names_the_region_and_the_times() {
-    let out = run(&["solve", "--target", "1,2"]);
-    assert!(out.status.success());
+    let out = run_ok(&["solve", "--target", "1,2"]);
     let s = String::from_utf8_lossy(&out.stdout);
     assert!(s.contains("Phi1^(0)") && s.contains("T = 2.146970"), "{s}");
 }
@@ -330,12 +316,7 @@ fn an_optimum_without_a_three_switch_control_exits_0() {
         "--target=3.7699111843077517,-5.8643062867009474",
         "--optimal",
     ];
-    let out = run(&[&args[..], &["--json"]].concat());
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = run_ok(&[&args[..], &["--json"]].concat());
     let v = json(&out);
     let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
     assert_eq!(keys, ["region", "status", "candidates", "pmp", "optimal"]);
@@ -344,8 +325,7 @@ fn an_optimum_without_a_three_switch_control_exits_0() {
     let t = v["optimal"]["T"].as_f64().unwrap();
     assert!(t <= 2.584842 && t > 2.584842 - 1e-4, "{t}");
     assert_eq!(v["optimal"]["pmp_status"], "extremal");
-    let out = run(&args);
-    assert!(out.status.success());
+    let out = run_ok(&args);
     let s = String::from_utf8_lossy(&out.stdout);
     assert!(
         s.contains("no mode converged") && s.contains("no three-switch answer"),
