@@ -905,6 +905,39 @@ fn near_the_mass_matrix_bound_the_search_reaches_the_optimum_a_homotopy_restores
     assert_relay_meets(&arm, &o, target);
 }
 
+/// Direct transcription's optimum with an arc of M1 (N = 200): T, the arc off M1's
+/// bounds, the bang signs before and after it, and the sign changes of both drives.
+struct DtArc {
+    t: f64,
+    arc: [f64; 2],
+    signs: (i8, i8),
+    counts: [usize; 2],
+}
+
+/// The optimum `optimize` finds at `e` from `start(1)` (dense samples of the singular
+/// torque), a certified arc of M1 as direct transcription's `dt` ([`assert_m1_arc_as_dt`],
+/// within one mesh interval), re-simulated by the reference integrator; from `start(-1)`
+/// the mirrored target has the same T, and a tighter tolerance agrees.
+fn checked_m1_arc_as_dt(
+    arm: &Arm,
+    e: &Endpoints,
+    start: impl Fn(i8) -> regionmap::control::Relay,
+    dt: DtArc,
+) -> optimal::Optimum {
+    let mut dense = optimal::OptimumOptions::default();
+    dense.certify.samples_per_unit = 4000.0;
+    let o = optimal::optimize(arm, e, &start(1), &dense).unwrap();
+    assert_m1_arc_as_dt(&o, dt.t, dt.arc, 0.012);
+    let arc = &o.singular.as_ref().unwrap().control.arc;
+    assert_eq!((arc.sign_before, arc.sign_after), dt.signs);
+    assert_eq!(o.switch_counts(), dt.counts);
+    assert_resimulated_meets(arm, &o, e.target);
+    let m = optimal::optimize(arm, &e.mirrored(), &start(-1), &Default::default()).unwrap();
+    assert!(m.singular.is_some() && (m.t_final - o.t_final).abs() < 1e-9);
+    assert_tighter_tolerance_agrees(arm, e, &start(1), &o);
+    o
+}
+
 /// At l = 0.6, (4π/3, 2π/15), the optimum has a singular arc of M1 inside the motion,
 /// entered and left at −M1⁰: direct transcription (scripts/compare, CasADi + IPOPT,
 /// N = 200, four of six starts) reaches T = 2.305068 with M1 `+ − s −` (off its bounds on
@@ -926,19 +959,15 @@ fn near_the_mass_matrix_bound_a_singular_arc_of_m1_inside_the_motion_is_computed
         regionmap::control::Relay::new(arm.limits(), [sign, -sign], [m1, vec![0.478]], 2.34)
             .unwrap()
     };
-    let mut dense = optimal::OptimumOptions::default();
-    dense.certify.samples_per_unit = 4000.0;
-    let o = optimal::optimize(&arm, &e, &start(1), &dense).unwrap();
-    assert_m1_arc_as_dt(&o, 2.305068, [1.833, 2.201], 0.012);
-    let arc = &o.singular.as_ref().unwrap().control.arc;
-    assert_eq!((arc.sign_before, arc.sign_after), (-1, -1));
+    let dt = DtArc {
+        t: 2.305068,
+        arc: [1.833, 2.201],
+        signs: (-1, -1),
+        counts: [1, 1],
+    };
+    let o = checked_m1_arc_as_dt(&arm, &e, start, dt);
     // The relay it was read from (five pulses of M1 on the arc) is slower.
     assert!(o.t_final < o.control.t_final() && o.control.t_final() - o.t_final < 1e-3);
-    assert_eq!(o.switch_counts(), [1, 1]);
-    assert_resimulated_meets(&arm, &o, target);
-    let m = optimal::optimize(&arm, &e.mirrored(), &start(-1), &Default::default()).unwrap();
-    assert!(m.singular.is_some() && (m.t_final - o.t_final).abs() < 1e-9);
-    assert_tighter_tolerance_agrees(&arm, &e, &start(1), &o);
 }
 
 /// At l = 0.6, (5.445, 2.094) (the 31×31 lattice's (26π/15, 2π/3)), direct transcription
@@ -960,17 +989,13 @@ fn near_the_mass_matrix_bound_a_singular_arc_of_m1_before_a_last_bang_arc_is_com
         let (m1, m2) = (vec![1.1764, 2.3987], vec![0.4748, 1.00725, 1.1668]);
         regionmap::control::Relay::new(arm.limits(), [sign, -sign], [m1, m2], 2.45667).unwrap()
     };
-    let mut dense = optimal::OptimumOptions::default();
-    dense.certify.samples_per_unit = 4000.0;
-    let o = optimal::optimize(&arm, &e, &start(1), &dense).unwrap();
-    assert_m1_arc_as_dt(&o, 2.456667, [2.322, 2.432], 0.012);
-    let arc = &o.singular.as_ref().unwrap().control.arc;
-    assert_eq!((arc.sign_before, arc.sign_after), (-1, 1));
-    assert_eq!(o.switch_counts(), [2, 3]); // direct transcription's sign changes
-    assert_resimulated_meets(&arm, &o, target);
-    let m = optimal::optimize(&arm, &e.mirrored(), &start(-1), &Default::default()).unwrap();
-    assert!(m.singular.is_some() && (m.t_final - o.t_final).abs() < 1e-9);
-    assert_tighter_tolerance_agrees(&arm, &e, &start(1), &o);
+    let dt = DtArc {
+        t: 2.456667,
+        arc: [2.322, 2.432],
+        signs: (-1, 1),
+        counts: [2, 3],
+    };
+    checked_m1_arc_as_dt(&arm, &e, start, dt);
 }
 
 /// At l = 0.6, (3.770, −5.864) on the 61×61 lattice, all eight three-switch modes stall or
