@@ -822,12 +822,23 @@ fn the_end_costate_over_h_is_the_gradient_of_the_minimum_time() {
 /// `Problem::solve_optimal`'s optimum at `target` for `arm` (what `solve --optimal`
 /// reports), asserted certified.
 fn certified_optimum_of_solve(arm: Arm, target: [f64; 2]) -> optimal::Optimum {
-    let t = Problem::builder()
-        .arm(arm)
-        .build()
-        .unwrap()
-        .solve_optimal(target)
-        .unwrap();
+    certified_optimum_on(&Problem::builder().arm(arm).build().unwrap(), target)
+}
+
+/// The certified optimum of `p` at the mirrored target has `o`'s T (within 1e-9).
+fn assert_mirror_agrees_on(p: &Problem, target: [f64; 2], o: &optimal::Optimum) {
+    let m = certified_optimum_on(p, [-target[0], -target[1]]);
+    assert_same_t(m.t_final, o.t_final);
+}
+
+/// Two optima of the same extremal: T within 1e-9.
+fn assert_same_t(a: f64, b: f64) {
+    assert!((a - b).abs() < 1e-9, "{a} {b}");
+}
+
+/// [`certified_optimum_of_solve`] for problem `p`.
+fn certified_optimum_on(p: &Problem, target: [f64; 2]) -> optimal::Optimum {
+    let t = p.solve_optimal(target).unwrap();
     let o = t.analysis.unwrap().optimum.unwrap();
     let status = &o.certificate;
     assert!(status.status.is_certified(), "{:?}", status.reason);
@@ -905,6 +916,31 @@ fn near_the_mass_matrix_bound_the_search_reaches_the_optimum_a_homotopy_restores
     assert_relay_meets(&arm, &o, target);
 }
 
+/// Direct transcription's T at l = 0.6, (5.445, −0.419) (N = 200, all six starts,
+/// `docs/compare-dt-l0.6-bound.txt`).
+const DT_L06_BOUND: f64 = 2.441203;
+
+/// Its sign changes (M1, M2), as regionmap's switching counts.
+const DT_L06_BOUND_COUNTS: [usize; 2] = [1, 5];
+
+/// Near the mass matrix's bound the chain of the 31×31 lattice brings no start near the
+/// optimum at (5.445, −0.419), and the three-switch modes of the kind with M2 switching
+/// once stop on a constraint: from such a mode's control on its constraint, with a pulse
+/// of the other sign in one arc, the search reaches direct transcription's optimum
+/// (before: 3.056254, a slower local minimum 25 % above); the mirrored target gives the
+/// same T.
+#[test]
+fn near_the_mass_matrix_bound_a_mode_stopped_on_its_constraint_starts_the_optimum() {
+    let arm = Arm::paper().with_l(0.6).unwrap();
+    let target = [5.445427266222309, -0.41887902047863906];
+    let p = Problem::builder().arm(arm).grid(31).build().unwrap();
+    let o = certified_optimum_on(&p, target);
+    assert!((o.t_final - DT_L06_BOUND).abs() < 1e-4, "{}", o.t_final);
+    assert_eq!(o.switch_counts(), DT_L06_BOUND_COUNTS);
+    assert_relay_meets(&arm, &o, target);
+    assert_mirror_agrees_on(&p, target, &o);
+}
+
 /// Direct transcription's optimum with an arc of M1 (N = 200): T, the arc off M1's
 /// bounds, the bang signs before and after it, and the sign changes of both drives.
 struct DtArc {
@@ -938,6 +974,20 @@ fn checked_m1_arc_as_dt(
     o
 }
 
+/// (4π/3, 2π/15), at l = 0.6 a target whose optimum has an arc of M1 inside the motion.
+const L06_INSIDE: [f64; 2] = [
+    4.0 * std::f64::consts::PI / 3.0,
+    2.0 * std::f64::consts::PI / 15.0,
+];
+
+/// Direct transcription's optimum there (N = 200, four of six starts).
+const DT_L06_INSIDE: DtArc = DtArc {
+    t: 2.305068,
+    arc: [1.833, 2.201],
+    signs: (-1, -1),
+    counts: [1, 1],
+};
+
 /// At l = 0.6, (4π/3, 2π/15), the optimum has a singular arc of M1 inside the motion,
 /// entered and left at −M1⁰: direct transcription (scripts/compare, CasADi + IPOPT,
 /// N = 200, four of six starts) reaches T = 2.305068 with M1 `+ − s −` (off its bounds on
@@ -945,29 +995,76 @@ fn checked_m1_arc_as_dt(
 /// drawn as one pulse of +M1⁰, T 1.5 % long) the search computes it: certified, below
 /// direct transcription by less than its O(h²) error, re-simulated by the reference
 /// integrator, the same for the mirrored target and under a tighter tolerance. (The
-/// default search does not start near it: `solve --optimal` there reports 3.139927.)
+/// search reached it only from such a start, 3.139927 before, until the modes stopped on a
+/// constraint became starts: next test.)
 #[test]
 fn near_the_mass_matrix_bound_a_singular_arc_of_m1_inside_the_motion_is_computed() {
     let arm = Arm::paper().with_l(0.6).unwrap();
-    let target = [
-        4.0 * std::f64::consts::PI / 3.0,
-        2.0 * std::f64::consts::PI / 15.0,
-    ];
-    let e = Endpoints::from_origin(target);
+    let e = Endpoints::from_origin(L06_INSIDE);
     let start = |sign: i8| {
         let m1 = vec![1.08, 1.95, 2.05];
         regionmap::control::Relay::new(arm.limits(), [sign, -sign], [m1, vec![0.478]], 2.34)
             .unwrap()
     };
-    let dt = DtArc {
-        t: 2.305068,
-        arc: [1.833, 2.201],
-        signs: (-1, -1),
-        counts: [1, 1],
-    };
-    let o = checked_m1_arc_as_dt(&arm, &e, start, dt);
+    let o = checked_m1_arc_as_dt(&arm, &e, start, DT_L06_INSIDE);
     // The relay it was read from (five pulses of M1 on the arc) is slower.
     assert!(o.t_final < o.control.t_final() && o.control.t_final() - o.t_final < 1e-3);
+}
+
+/// The same optimum through the search of the 31×31 lattice (`Problem::solve_optimal`,
+/// as `sweep --optimal --grid 31`): nodes next to it have no three-switch solution, and
+/// there a mode's control on its constraint of (3.1), with a pulse, starts the optimum
+/// that the search then carries to the target (before: 3.139927, 36 % above).
+#[test]
+fn near_the_mass_matrix_bound_the_lattice_search_reaches_the_singular_arc_of_m1() {
+    checked_lattice_m1_arc(L06_INSIDE, DT_L06_INSIDE);
+}
+
+/// The certified optimum of the 31×31 lattice at `target` (l = 0.6, `Problem::solve_optimal`,
+/// as `sweep --optimal --grid 31`) has direct transcription's arc of M1 (ends within its
+/// mesh, T below it by less than 1e-4, the same signs before and after it, the same sign
+/// changes); continued in place with dense samples of its singular torque (the default's
+/// 400 per unit, interpolated, re-simulate to 2e-9) it has the same T and, re-simulated by
+/// the reference integrator, meets the target; the mirrored target gives the same T.
+fn checked_lattice_m1_arc(target: [f64; 2], dt: DtArc) {
+    let arm = Arm::paper().with_l(0.6).unwrap();
+    let p = Problem::builder().arm(arm).grid(31).build().unwrap();
+    let o = certified_optimum_on(&p, target);
+    assert_m1_arc_as_dt(&o, dt.t, dt.arc, 0.012);
+    let arc = &o.singular.as_ref().unwrap().control.arc;
+    assert_eq!((arc.sign_before, arc.sign_after), dt.signs);
+    assert_eq!(o.switch_counts(), dt.counts);
+    let mut dense = optimal::OptimumOptions::default();
+    dense.certify.samples_per_unit = 4000.0;
+    let e = Endpoints::from_origin(target);
+    let d = optimal::continue_optimum(&arm, &e, &o, &dense).unwrap();
+    assert_same_t(d.t_final, o.t_final);
+    assert_resimulated_meets(&arm, &d, target);
+    assert_mirror_agrees_on(&p, target, &o);
+}
+
+/// Direct transcription's optimum at l = 0.6, (26π/15, 4π/15) (N = 200, all six starts,
+/// `docs/compare-dt-l0.6-jump.txt`).
+const DT_L06_JUMP: DtArc = DtArc {
+    t: 2.578114,
+    arc: [1.882, 2.011],
+    signs: (-1, -1),
+    counts: [1, 3],
+};
+
+/// At l = 0.6, (26π/15, 4π/15) on the 31×31 lattice, the chain and the starts of the
+/// node's own search end at M1 `+ − + −`, M2 `− + −`, T = 3.314873, certified and a strict
+/// local minimum, 25 % slower than the singular optimum of its neighbour (24π/15, 2π/15):
+/// the lateral repair continues that one to it (a neighbour faster by more than
+/// `SINGULAR_JUMP`) and reaches direct transcription's optimum, M1 `+ − s −` (off its
+/// bounds on about [1.882, 2.011]), M2 `− + − +`.
+#[test]
+fn near_the_mass_matrix_bound_a_much_faster_singular_neighbour_is_continued() {
+    let target = [
+        26.0 * std::f64::consts::PI / 15.0,
+        4.0 * std::f64::consts::PI / 15.0,
+    ];
+    checked_lattice_m1_arc(target, DT_L06_JUMP);
 }
 
 /// At l = 0.6, (5.445, 2.094) (the 31×31 lattice's (26π/15, 2π/3)), direct transcription

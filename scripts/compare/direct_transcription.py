@@ -106,7 +106,10 @@ def zero_guess(target, n):
 
 
 def three_switch_guess(r, n):
-    """regionmap's three-switch answer (mode (3.1)) sampled on the grid."""
+    """regionmap's three-switch answer (mode (3.1)) sampled on the grid; None where the
+    target has no three-switch solution (its JSON has no `T`)."""
+    if "T" not in r:
+        return None
     t = r["T"]
     a, b = (-1) ** r["alpha"], (-1) ** r["beta"]
     once = [a if (k + 0.5) / n * t < r["t1"] else -a for k in range(n)]
@@ -220,10 +223,14 @@ def transcribe(l, target, n, guess, states=None, warm=False):
     return {"T": t_opt, "switches": counts, "singular": singular}
 
 
-def regionmap(binary, l, target):
+def regionmap(binary, l, target, grid=None):
+    """`solve --optimal --json` at `target` (on the lattice of `--grid grid` if given: the
+    optimal sweep's T_opt of that grid at its nodes)."""
     t0 = time.perf_counter()
+    lattice = ["--grid", str(grid)] if grid else []
     out = subprocess.run(
-        [binary, "solve", "--l", str(l), "--target", f"{target[0]},{target[1]}", "--optimal", "--json"],
+        [binary, "solve", "--l", str(l), "--target", f"{target[0]},{target[1]}", "--optimal", "--json"]
+        + lattice,
         capture_output=True, text=True, check=True,
     ).stdout
     return json.loads(out), time.perf_counter() - t0
@@ -299,7 +306,7 @@ def compare(job):
     opt = r["optimal"]
     guesses = {"sec2": section2_guess(tg, n), "zero": zero_guess(tg, n),
                "3sw": three_switch_guess(r, n), "ours": relay_guess(opt, n)}
-    runs = {k: transcribe(l, tg, n, g) for k, g in guesses.items()}
+    runs = {k: g and transcribe(l, tg, n, g) for k, g in guesses.items()}
     # Our optimum again, its states simulated rather than a straight line.
     states = simulated_states(l, n, guesses["ours"])
     runs["ours_x"] = transcribe(l, tg, n, guesses["ours"], states)
@@ -353,8 +360,9 @@ def report(rows, tol):
                 verdict = "DISAGREE"
                 disagree.append((row["l"], row["target"], sw, dt["switches"]))
         so = opt.get("second_order", {}).get("status", "?")
-        print(f"{row['l']:>4} {str(row['target']):>22} | {r['T']:>9.6f} {opt['T']:>9.6f} {str(sw):>6} {so:>20} "
-              f"{1000 * row['secs']:>5.0f} | {fmt(runs['sec2']):>9} {fmt(runs['zero']):>9} {fmt(runs['3sw']):>9} "
+        t3, dt3 = (f"{r['T']:.6f}", fmt(runs["3sw"])) if "T" in r else ("-", "-")
+        print(f"{row['l']:>4} {str(row['target']):>22} | {t3:>9} {opt['T']:>9.6f} {str(sw):>6} {so:>20} "
+              f"{1000 * row['secs']:>5.0f} | {fmt(runs['sec2']):>9} {fmt(runs['zero']):>9} {dt3:>9} "
               f"{fmt(runs['ours']):>9} {fmt(runs['ours_x']):>9} {fmt(runs['ours_w']) if 'ours_w' in runs else '-':>9} "
               f"{str(dt['switches']):>6} | {diff:>10.2e} {verdict}")
     secs = sorted(row["secs"] for row in rows)
@@ -389,6 +397,8 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--binary", default="target/release/regionmap")
     ap.add_argument("--intervals", type=int, default=200)
+    ap.add_argument("--grid", type=int, default=None,
+                    help="solve on this lattice (as `sweep --grid`; default: solve's own)")
     ap.add_argument("--l", type=float, nargs="*", default=[0.2, 0.5])
     ap.add_argument("--random", nargs="*", default=[],
                     help="L=COUNT: COUNT random targets at l = L (instead of the fixed thirteen)")
@@ -416,7 +426,7 @@ def main():
             for run in filter(None, row["runs"].values()):
                 run["singular"] = [tuple(x) for x in run["singular"]]
             if a.rerun:
-                row["r"], row["secs"] = regionmap(a.binary, row["l"], row["target"])
+                row["r"], row["secs"] = regionmap(a.binary, row["l"], row["target"], a.grid)
         return report(rows, a.tol)
     cases = cases_of(a.random, a.targets, a.seed)
     if not cases:
@@ -424,7 +434,7 @@ def main():
     # regionmap one target at a time (its wall times are quoted), then IPOPT in parallel.
     jobs = []
     for l, tg in cases:
-        r, secs = regionmap(a.binary, l, tg)
+        r, secs = regionmap(a.binary, l, tg, a.grid)
         jobs.append((l, tg, a.intervals, r, secs))
     with multiprocessing.Pool(a.jobs) as pool:
         rows = pool.map(compare, jobs, chunksize=1)

@@ -220,7 +220,7 @@ pub fn optimal_summary(sweep: &Sweep) -> String {
     let [u, found, certified] = s.unsolved;
     if u > 0 {
         lines.push(format!(
-            "  without a three-switch solution: {u} targets; an optimum continued along the chain at {found} ({certified} certified)"
+            "  without a three-switch solution: {u} targets; an optimum found at {found} ({certified} certified)"
         ));
     }
     lines.push(match s.worst_gap {

@@ -28,6 +28,7 @@ pub use second_order::{
 pub use singular::{
     SingularArc, SingularControl, SingularSolution, continued_singular, singular_extremal,
 };
+pub(crate) use sto::optimize_if_restored;
 pub use sto::{
     MAX_SWITCHES, Optimum, OptimumFailure, TABLE_AIM, continue_optimum, go_on_chattering, optimize,
     optimize_below, read_bunch,

@@ -659,6 +659,21 @@ pub fn optimize(
     search(arm, e, start, opts, true)
 }
 
+/// [`optimize`] from a start that a plain restoration (Gauss–Newton, at most `max_iter`
+/// iterations, no homotopy) brings to the end conditions, else the restoration's failure:
+/// for starts built by guesswork, most of which fail (the search's pulsed starts).
+pub(crate) fn optimize_if_restored(
+    arm: &Arm,
+    e: &Endpoints,
+    start: &Relay,
+    max_iter: usize,
+    opts: &OptimumOptions,
+) -> Result<Optimum, OptimumFailure> {
+    let (start, aim) = (start_durations(start), start_aim(opts));
+    let point = restore(arm, e, &start, opts.tol, aim, &[], max_iter)?;
+    search_from(arm, e, point, opts, true, Limits::default_for(opts))
+}
+
 /// The optimum `parent` of a neighbouring target, continued to `e`: a singular extremal
 /// by Newton on its own shooting unknowns (with its relay continued in its own structure,
 /// no needles), else, or where that fails, [`optimize`] from the parent's relay.
@@ -705,14 +720,23 @@ fn restored_start(
     start: &Relay,
     opts: &OptimumOptions,
 ) -> Result<(Durations, DMatrix<f64>), OptimumFailure> {
-    let aim = 1e-2 * opts.residual_tol;
-    let start = Durations::from_relay(&normalized(start));
+    let (start, aim) = (start_durations(start), start_aim(opts));
     match restore(arm, e, &start, opts.tol, aim, &[], 15) {
         Err(plain @ OptimumFailure::Restoration { .. }) => {
             restore_by_homotopy(arm, e, &start, opts.tol, aim).map_err(|_| plain)
         }
         done => done,
     }
+}
+
+/// The durations of a start (normalised).
+fn start_durations(start: &Relay) -> Durations {
+    Durations::from_relay(&normalized(start))
+}
+
+/// The residual a start is restored to: 1 % of the verification's.
+fn start_aim(opts: &OptimumOptions) -> f64 {
+    1e-2 * opts.residual_tol
 }
 
 /// [`optimize`] in the structure of `start` (no needles, no singular completion), given

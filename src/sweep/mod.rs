@@ -28,8 +28,8 @@ use rayon::prelude::*;
 pub use lattice::{Lattice, Node};
 use optimum::tree_search;
 pub use optimum::{
-    Link, REPAIR_MARGIN, Search, analysable, analyse_node, analyse_sweep, final_analysis, link,
-    repair_optimum, search_node, searchable,
+    Link, REPAIR_MARGIN, SINGULAR_JUMP, Search, analysable, analyse_node, analyse_sweep,
+    final_analysis, link, repair_optimum, search_node, searchable,
 };
 pub use replay::Replay;
 
@@ -481,7 +481,8 @@ pub struct OptimalSummary {
     /// The optima found by their second-order verdict (every verdict, 0 included).
     pub second_order: std::collections::BTreeMap<crate::status::SecondOrderStatus, usize>,
     /// Targets without a three-switch solution (not counted above), of them those with an
-    /// optimum continued along the chain, and of these the certified ones.
+    /// optimum (continued along the chain, or from a mode stopped on a constraint), and of
+    /// these the certified ones.
     pub unsolved: [usize; 3],
 }
 

@@ -7,11 +7,13 @@
 //! and kept where they stay certified; one is skipped where an optimum of its structure is
 //! certified here already), then from every three-switch solution of its
 //! answer (all eight modes, fastest first) whose T is at most [`PROMISING`] times that of
-//! the fastest certified optimum so far (all of them while none is certified) and whose structure is
-//! not that of an optimum certified here already. Distinct results (structure, or T by more
-//! than 1e-9 relative) are kept; the fastest is reported, and the others are carried on
-//! to the node's children. These are the tree analyses, each of the node's three-switch
-//! tree value (its answer before the lateral repair, so that one target's replay needs
+//! the fastest certified optimum so far (all of them while none is certified) and whose
+//! structure is not that of an optimum certified here already, then under the same rule
+//! from the modes that stopped on a constraint, each with a pulse in one arc. Distinct
+//! results (structure, or T by more than 1e-9 relative) are kept; the fastest is
+//! reported, and the others are carried on to the node's children. These are the tree
+//! analyses, each of the node's three-switch tree value (its answer before the lateral
+//! repair, so that one target's replay needs
 //! no final answers along its chain); a node's own analysis is of its final answer (the
 //! same where the repair changed nothing), then repaired once from the neighbours' tree
 //! analyses ([`repair_optimum`]), in the sweep and for one target alike.
@@ -27,7 +29,7 @@ use crate::integrate::IntegrationError;
 use crate::model::{Arm, Endpoints};
 use crate::optimal::{self, Analysis, CARRIED, Optimum, OptimumFailure, OptimumOptions};
 use crate::region::RegionMap;
-use crate::three_switch::{Answer, T_TIE};
+use crate::three_switch::{Answer, SolveFailure, T_TIE};
 
 /// True when `answer` has a motion to analyse: a solution with T > 0 (not the start).
 pub fn analysable(answer: &Answer) -> bool {
@@ -146,6 +148,14 @@ pub const OPTIMUM_BUDGET: u64 = 20_000_000;
 /// the time). With [`optimal::Starts::All`] every one is a start.
 pub const PROMISING: f64 = 1.0;
 
+/// The factor of [`PROMISING`], or with [`optimal::Starts::All`] none.
+fn margin(opts: &OptimumOptions) -> f64 {
+    match opts.starts {
+        optimal::Starts::Faster => PROMISING,
+        optimal::Starts::All => f64::INFINITY,
+    }
+}
+
 /// The three-switch solutions of `answer` other than `best`, fastest first, one per
 /// distinct T.
 fn three_switch_starts(arm: &Arm, answer: &Answer, best: &Relay) -> Vec<(f64, Relay)> {
@@ -166,6 +176,74 @@ fn three_switch_starts(arm: &Arm, answer: &Answer, best: &Relay) -> Vec<(f64, Re
             && u != *best
         {
             out.push((t, u));
+        }
+    }
+    out
+}
+
+/// Width of a pulse inserted into an arc of a mode's control on its constraint, as a
+/// fraction of the arc.
+const PULSE: f64 = 0.1;
+
+/// A mode's control on its constraint is a start (with a pulse) only where its T is at
+/// least this fraction of the best three-switch T (without a three-switch solution, of
+/// the parent's optimum): shorter ones are degenerate (T near 0
+/// where a mode collapsed; on the optimal sweep of `l = 0.5`, 31×31, 19 such tries took
+/// 2.35 s of CPU, integrations running to T = 48–100, and restored none).
+const BOUND_FLOOR: f64 = 0.3;
+
+/// Gauss–Newton iterations of the restoration of such a start (no homotopy: on the `l = 0.6`
+/// map, 31×31, it restored no start that this did not).
+const BOUND_RESTORE_ITER: usize = 15;
+
+/// Starts from the modes of `answer` that ran into a constraint of (3.1): each mode's
+/// control where it stopped (a switching lost at 0 or T, or two merged: one unknown too
+/// few for the end conditions) with a pulse of the other sign in the middle of one arc,
+/// for every arc of either drive; fastest first (by the T where the mode stopped), each
+/// control once.
+fn bound_starts(arm: &Arm, answer: &Answer) -> Vec<(f64, Relay)> {
+    let mut out: Vec<(f64, Relay)> = Vec::new();
+    for c in &answer.candidates {
+        let Err(SolveFailure::ConstraintActive { times, .. }) = &c.outcome else {
+            continue;
+        };
+        let Ok(u) = c.mode.relay(arm, *times) else {
+            continue;
+        };
+        let u = optimal::normalized(&u);
+        for d in 0..2 {
+            for p in pulsed(&u, d) {
+                if !out.iter().any(|(_, q)| *q == p) {
+                    out.push((times.t_final, p));
+                }
+            }
+        }
+    }
+    out.sort_by(|a, b| a.0.total_cmp(&b.0));
+    out
+}
+
+/// `u` with a pulse of the other sign, [`PULSE`] of the arc wide, in the middle of each
+/// arc of drive `d` in turn.
+fn pulsed(u: &Relay, d: usize) -> Vec<Relay> {
+    let t_final = u.t_final();
+    let sw = u.switches(d);
+    let ends: Vec<f64> = std::iter::once(0.0)
+        .chain(sw.iter().copied())
+        .chain(std::iter::once(t_final))
+        .collect();
+    let mut out = Vec::new();
+    for (k, w) in ends.windows(2).enumerate() {
+        let (mid, half) = (0.5 * (w[0] + w[1]), 0.5 * PULSE * (w[1] - w[0]));
+        if half <= 0.0 {
+            continue;
+        }
+        let mut s = sw.to_vec();
+        s.splice(k..k, [mid - half, mid + half]);
+        let mut switches = [u.switches(0).to_vec(), u.switches(1).to_vec()];
+        switches[d] = s;
+        if let Ok(p) = Relay::new(u.limits(), u.first_sign(), switches, t_final) {
+            out.push(p);
         }
     }
     out
@@ -210,14 +288,11 @@ fn search_within(
 ) -> Result<Search, IntegrationError> {
     let Some(best) = answer.best() else {
         let p = parent.expect("a searchable target: its parent's optimum");
-        return Ok(from_parent_alone(arm, e, p, opts));
+        return Ok(from_parent_alone(arm, e, answer, p, opts));
     };
     let u = best_relay(arm, answer);
     let mut found = parent.map_or_else(Vec::new, |p| from_parent(arm, e, p, opts).0);
-    let margin = match opts.starts {
-        optimal::Starts::Faster => PROMISING,
-        optimal::Starts::All => f64::INFINITY,
-    };
+    let margin = margin(opts);
     // The fastest three-switch control, unless a certified optimum is faster or has its
     // structure.
     let mut own = None;
@@ -240,6 +315,9 @@ fn search_within(
             keep(&mut found, o, opts);
         }
     }
+    // The modes stopped on a constraint, with a pulse, under the same rule.
+    let floor = BOUND_FLOOR * best.times.t_final;
+    search_bound_starts(arm, e, answer, (floor, margin), &mut found, opts);
     let (optimum, extremals_found, others) = pick(found);
     let optimum = match (optimum, own) {
         (Some(o), _) => Ok(o),
@@ -253,6 +331,31 @@ fn search_within(
     })
 }
 
+/// The search from [`bound_starts`] whose T (where their mode stopped) lies between
+/// `floor` and `margin` times that of the fastest certified optimum in `found` (at the
+/// time), and whose structure is not certified there already; what they certify is kept
+/// in `found`.
+fn search_bound_starts(
+    arm: &Arm,
+    e: &Endpoints,
+    answer: &Answer,
+    (floor, margin): (f64, f64),
+    found: &mut Vec<Optimum>,
+    opts: &OptimumOptions,
+) {
+    for (t, start) in bound_starts(arm, answer) {
+        if t > margin * bar(found) {
+            break;
+        }
+        if t < floor || has_structure(found, &start) {
+            continue;
+        }
+        if let Ok(o) = optimal::optimize_if_restored(arm, e, &start, BOUND_RESTORE_ITER, opts) {
+            keep(found, o, opts);
+        }
+    }
+}
+
 /// Nothing usable: the search's failure `r`, or its residual as a named failure.
 fn unusable(r: Result<Optimum, OptimumFailure>) -> Result<Optimum, OptimumFailure> {
     r.and_then(|o| {
@@ -263,9 +366,21 @@ fn unusable(r: Result<Optimum, OptimumFailure>) -> Result<Optimum, OptimumFailur
 }
 
 /// The search at a target without a three-switch solution: the parent's optima continued
-/// ([`from_parent`]); where none is usable, why the continuation of its best failed.
-fn from_parent_alone(arm: &Arm, e: &Endpoints, p: Link, opts: &OptimumOptions) -> Search {
-    let (found, failure) = from_parent(arm, e, p, opts);
+/// ([`from_parent`]), then, where the parent has an optimum, its modes stopped on a
+/// constraint with a pulse ([`bound_starts`], from [`BOUND_FLOOR`] times the parent's T
+/// up); where none is usable, why the continuation of its best failed.
+fn from_parent_alone(
+    arm: &Arm,
+    e: &Endpoints,
+    answer: &Answer,
+    p: Link,
+    opts: &OptimumOptions,
+) -> Search {
+    let (mut found, failure) = from_parent(arm, e, p, opts);
+    if let Ok(po) = p.optimum {
+        let floor = BOUND_FLOOR * po.t_final;
+        search_bound_starts(arm, e, answer, (floor, margin(opts)), &mut found, opts);
+    }
     let (optimum, extremals_found, others) = pick(found);
     let optimum = match (optimum, failure) {
         (Some(o), _) => Ok(o),
@@ -318,6 +433,15 @@ fn from_parent(
 /// 31×31 grid of l = 0.5, step 0.42, at most 5.3e-4).
 pub const REPAIR_MARGIN: f64 = 1e-3;
 
+/// A certified singular neighbour is continued to a node with a certified optimum of its
+/// own where its T is below that of the node's by more than this fraction. Between
+/// certified optima next to each other (eight neighbours), a singular one of them the
+/// faster, this holds on the optimal sweeps of `l = 0.5` at 16 pairs of the 31×31 lattice
+/// (by up to 15 %, near the origin) and 6 of the 61×61 one (up to 11 %), where the
+/// continuation changes nothing, and at `l = 0.6` in the band of slower local minima
+/// (25 % at (26π/15, 4π/15), 31×31), where it reaches the faster optimum.
+pub const SINGULAR_JUMP: f64 = 0.1;
+
 /// The lateral repair of a target's analysis `own` from its neighbours' analyses (tree
 /// values, in a fixed order): each neighbour's certified optimum whose structure `own` has
 /// not certified (as its optimum or among its others) is continued to `e` in its own
@@ -326,8 +450,8 @@ pub const REPAIR_MARGIN: f64 = 1e-3;
 /// Where the fastest of those that stay certified beats `own`'s optimum, it is reported
 /// instead (and counted among the extremals found). `None` when nothing is faster.
 /// A singular neighbour is continued (by its shooting) only where `own` has no certified
-/// optimum: everywhere (200 tries on the 31×31 grid of l = 0.5) it took 1.6 s of CPU and
-/// found nothing faster, while at uncertified nodes it certifies a singular optimum the
+/// optimum or is slower by more than [`SINGULAR_JUMP`]: everywhere (200 tries on the
+/// 31×31 grid of l = 0.5) it took 1.6 s of CPU and found nothing faster, while at uncertified nodes it certifies a singular optimum the
 /// chain did not bring (12 more targets of the 61×61 map at l = 0.5).
 ///
 /// Continuation along one chain of parents stays on one sheet of extremals; where two
@@ -374,8 +498,9 @@ fn repair_within(
         }
         known.push(s);
         let o = if no.singular.is_some() {
-            // Only where this node has no certified optimum of its own.
-            if own_certified {
+            // Only where this node has no certified optimum of its own, or the
+            // neighbour's is faster than one grid step explains.
+            if own_certified && no.t_final >= (1.0 - SINGULAR_JUMP) * t_own {
                 continue;
             }
             optimal::continue_optimum(arm, e, no, &in_structure)
@@ -564,4 +689,35 @@ fn repair_sweep<'a>(
         .collect();
     mirror_the_rest(sym, &mut out);
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A pulse of the other sign, a tenth of the arc wide, in the middle of each arc of
+    /// the drive, the other drive as it was.
+    #[test]
+    fn a_pulse_of_the_other_sign_is_set_in_the_middle_of_each_arc() {
+        let u = Relay::new([2.0, 1.0], [1, -1], [vec![1.0], vec![0.5]], 2.0).unwrap();
+        let p = pulsed(&u, 0);
+        assert_eq!(p.len(), 2);
+        for (q, (mid, half)) in p.iter().zip([(0.5, 0.05), (1.5, 0.05)]) {
+            assert_eq!(q.switches(1), u.switches(1));
+            assert_eq!(q.first_sign(), u.first_sign());
+            let level = q.torque(mid)[0];
+            assert_eq!(level, -u.torque(mid)[0], "the pulse has the other sign");
+            for t in [mid - 1.1 * half, mid + 1.1 * half] {
+                assert_eq!(
+                    q.torque(t),
+                    u.torque(t),
+                    "the same outside the pulse at {t}"
+                );
+            }
+        }
+        let m2 = pulsed(&u, 1);
+        let s = m2[1].switches(1);
+        assert_eq!(s.len(), 3);
+        assert!((0.5 * (s[1] + s[2]) - 1.25).abs() < 1e-15 && (s[2] - s[1] - 0.15).abs() < 1e-15);
+    }
 }

@@ -95,6 +95,8 @@ pub enum SolveFailure {
         bound: &'static str,
         /// Residual where it stopped.
         residual: f64,
+        /// The switching times where it stopped (on the constraint).
+        times: SwitchTimes,
     },
     /// No step lowers the residual and no constraint is active (a local minimum).
     #[error("stalled at a local minimum, max |(3.2)| = {residual:.3e}")]

@@ -523,6 +523,7 @@ fn stop(
         Some(bound) => SolveFailure::ConstraintActive {
             bound,
             residual: res,
+            times: times_of(kind, p),
         },
         None => SolveFailure::Stalled { residual: res },
     })
