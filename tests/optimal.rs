@@ -337,6 +337,14 @@ fn assert_resimulated_meets(arm: &Arm, o: &optimal::Optimum, target: [f64; 2]) {
     assert!(r.iter().all(|v| v.abs() < 1e-9), "{r:?}");
 }
 
+/// The default options with 4000 samples per unit of a singular torque (instead of 400),
+/// for re-simulation by the reference integrator to 1e-9.
+fn dense_samples() -> optimal::OptimumOptions {
+    let mut dense = optimal::OptimumOptions::default();
+    dense.certify.samples_per_unit = 4000.0;
+    dense
+}
+
 /// The optimum at `target` (l = 0.5) from the best three-switch relay, with dense samples of
 /// the singular torque, a certified singular optimum of M1 ([`assert_singular_m1_optimum`])
 /// below the three-switch T; its torque history
@@ -347,8 +355,7 @@ fn checked_singular_optimum(target: [f64; 2]) -> optimal::Optimum {
     let arm = Arm::paper().with_l(0.5).unwrap();
     let e = Endpoints::from_origin(target);
     let (u, t3) = best_relay(&arm, &e);
-    let mut dense = optimal::OptimumOptions::default();
-    dense.certify.samples_per_unit = 4000.0;
+    let dense = dense_samples();
     let o = optimal::optimize(&arm, &e, &u, &dense).unwrap();
     assert_singular_m1_optimum(&o);
     let arc = &o.singular.as_ref().unwrap().control.arc;
@@ -950,6 +957,15 @@ struct DtArc {
     counts: [usize; 2],
 }
 
+/// `o` has direct transcription's arc of M1 ([`assert_m1_arc_as_dt`], within one mesh
+/// interval), its bang signs before and after the arc, and its sign changes.
+fn assert_as_dt_arc(o: &optimal::Optimum, dt: &DtArc) {
+    assert_m1_arc_as_dt(o, dt.t, dt.arc, 0.012);
+    let arc = &o.singular.as_ref().unwrap().control.arc;
+    assert_eq!((arc.sign_before, arc.sign_after), dt.signs);
+    assert_eq!(o.switch_counts(), dt.counts);
+}
+
 /// The optimum `optimize` finds at `e` from `start(1)` (dense samples of the singular
 /// torque), a certified arc of M1 as direct transcription's `dt` ([`assert_m1_arc_as_dt`],
 /// within one mesh interval), re-simulated by the reference integrator; from `start(-1)`
@@ -960,13 +976,9 @@ fn checked_m1_arc_as_dt(
     start: impl Fn(i8) -> regionmap::control::Relay,
     dt: DtArc,
 ) -> optimal::Optimum {
-    let mut dense = optimal::OptimumOptions::default();
-    dense.certify.samples_per_unit = 4000.0;
+    let dense = dense_samples();
     let o = optimal::optimize(arm, e, &start(1), &dense).unwrap();
-    assert_m1_arc_as_dt(&o, dt.t, dt.arc, 0.012);
-    let arc = &o.singular.as_ref().unwrap().control.arc;
-    assert_eq!((arc.sign_before, arc.sign_after), dt.signs);
-    assert_eq!(o.switch_counts(), dt.counts);
+    assert_as_dt_arc(&o, &dt);
     assert_resimulated_meets(arm, &o, e.target);
     let m = optimal::optimize(arm, &e.mirrored(), &start(-1), &Default::default()).unwrap();
     assert!(m.singular.is_some() && (m.t_final - o.t_final).abs() < 1e-9);
@@ -1030,12 +1042,8 @@ fn checked_lattice_m1_arc(target: [f64; 2], dt: DtArc) {
     let arm = Arm::paper().with_l(0.6).unwrap();
     let p = Problem::builder().arm(arm).grid(31).build().unwrap();
     let o = certified_optimum_on(&p, target);
-    assert_m1_arc_as_dt(&o, dt.t, dt.arc, 0.012);
-    let arc = &o.singular.as_ref().unwrap().control.arc;
-    assert_eq!((arc.sign_before, arc.sign_after), dt.signs);
-    assert_eq!(o.switch_counts(), dt.counts);
-    let mut dense = optimal::OptimumOptions::default();
-    dense.certify.samples_per_unit = 4000.0;
+    assert_as_dt_arc(&o, &dt);
+    let dense = dense_samples();
     let e = Endpoints::from_origin(target);
     let d = optimal::continue_optimum(&arm, &e, &o, &dense).unwrap();
     assert_same_t(d.t_final, o.t_final);

@@ -238,10 +238,8 @@ fn pulsed(u: &Relay, d: usize) -> Vec<Relay> {
         if half <= 0.0 {
             continue;
         }
-        let mut s = sw.to_vec();
-        s.splice(k..k, [mid - half, mid + half]);
         let mut switches = [u.switches(0).to_vec(), u.switches(1).to_vec()];
-        switches[d] = s;
+        switches[d].splice(k..k, [mid - half, mid + half]);
         if let Ok(p) = Relay::new(u.limits(), u.first_sign(), switches, t_final) {
             out.push(p);
         }
@@ -304,17 +302,10 @@ fn search_within(
         own = Some(o);
     }
     // Every other three-switch solution under the same rule.
-    for (t, start) in three_switch_starts(arm, answer, &u) {
-        if t > margin * bar(&found) {
-            break;
-        }
-        if has_structure(&found, &start) {
-            continue;
-        }
-        if let Ok(o) = optimal::optimize(arm, e, &start, opts) {
-            keep(&mut found, o, opts);
-        }
-    }
+    let starts = three_switch_starts(arm, answer, &u);
+    search_starts(starts, (0.0, margin), &mut found, opts, |s| {
+        optimal::optimize(arm, e, s, opts)
+    });
     // The modes stopped on a constraint, with a pulse, under the same rule.
     let floor = BOUND_FLOOR * best.times.t_final;
     search_bound_starts(arm, e, answer, (floor, margin), &mut found, opts);
@@ -331,29 +322,43 @@ fn search_within(
     })
 }
 
-/// The search from [`bound_starts`] whose T (where their mode stopped) lies between
-/// `floor` and `margin` times that of the fastest certified optimum in `found` (at the
-/// time), and whose structure is not certified there already; what they certify is kept
-/// in `found`.
-fn search_bound_starts(
-    arm: &Arm,
-    e: &Endpoints,
-    answer: &Answer,
+/// The search from `starts` (fastest first, by their T) whose T lies between `floor` and
+/// `margin` times that of the fastest certified optimum in `found` (at the time), and
+/// whose structure is not certified there already; what `search` makes of them is kept
+/// in `found` where usable.
+fn search_starts(
+    starts: Vec<(f64, Relay)>,
     (floor, margin): (f64, f64),
     found: &mut Vec<Optimum>,
     opts: &OptimumOptions,
+    search: impl Fn(&Relay) -> Result<Optimum, OptimumFailure>,
 ) {
-    for (t, start) in bound_starts(arm, answer) {
+    for (t, start) in starts {
         if t > margin * bar(found) {
             break;
         }
         if t < floor || has_structure(found, &start) {
             continue;
         }
-        if let Ok(o) = optimal::optimize_if_restored(arm, e, &start, BOUND_RESTORE_ITER, opts) {
+        if let Ok(o) = search(&start) {
             keep(found, o, opts);
         }
     }
+}
+
+/// [`search_starts`] from [`bound_starts`] (T where their mode stopped), each restored by
+/// Gauss–Newton alone.
+fn search_bound_starts(
+    arm: &Arm,
+    e: &Endpoints,
+    answer: &Answer,
+    limits: (f64, f64),
+    found: &mut Vec<Optimum>,
+    opts: &OptimumOptions,
+) {
+    search_starts(bound_starts(arm, answer), limits, found, opts, |s| {
+        optimal::optimize_if_restored(arm, e, s, BOUND_RESTORE_ITER, opts)
+    });
 }
 
 /// Nothing usable: the search's failure `r`, or its residual as a named failure.
