@@ -153,6 +153,8 @@ def size_args(rng):
 
 # --chatter-switchings: valid (0, 14–120) and not.
 CHATTER = ["0", "14", "80", "120", "13", "121", "-1", "x"]
+# --repair-passes: valid (1, 2) and not.
+PASSES = ["1", "2", "0", "3", "-1", "x"]
 
 
 def case(rng, d, paths):
@@ -181,6 +183,8 @@ def case(rng, d, paths):
             args += ["--max-iter", rng.choice(["0", "5", "1000", "1001", "-1", "x"])]
         if rng.random() < 0.1:
             args += ["--chatter-switchings", rng.choice(CHATTER)]
+        if rng.random() < 0.05:
+            args += ["--repair-passes", rng.choice(PASSES)]
         if rng.random() < 0.3:
             args += grid_args(rng)
     elif sub == "boundary":
@@ -203,6 +207,8 @@ def case(rng, d, paths):
             args += ["--color-by", rng.choice(["T", "gap", "t-opt", "structure", "x"])]
         if rng.random() < 0.1:
             args += ["--chatter-switchings", rng.choice(CHATTER)]
+        if rng.random() < 0.05:
+            args += ["--repair-passes", rng.choice(PASSES)]
         args += size_args(rng)
     elif sub in ("trajectory", "arm"):
         ext = rng.choice([".svg", ".png", ".pdf"] + ([".gif"] if sub == "arm" else []))

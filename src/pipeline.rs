@@ -16,6 +16,7 @@
 
 use std::collections::HashMap;
 
+use rayon::prelude::*;
 use thiserror::Error;
 
 use crate::boundary::{self, Boundary, TraceOptions};
@@ -49,6 +50,9 @@ pub struct Options {
     /// Switchings the optimum search may go on to on an order-2 arc
     /// ([`OptimumOptions::chatter_switches`], `--chatter-switchings`; default 80, 0: off).
     pub chatter_switches: usize,
+    /// Passes of the optimal sweep's lateral repair, 1 or 2
+    /// ([`OptimumOptions::repair_passes`], `--repair-passes`; default 1).
+    pub repair_passes: usize,
     /// Whether a map from the start (0, 0) solves half its grid and mirrors the other
     /// half ([`SweepOptions::mirror`]; default true): the same answers bit for bit, in
     /// about half the time. False solves every node (the tests of the symmetry do).
@@ -64,6 +68,7 @@ impl Default for Options {
             extent: 2.0 * std::f64::consts::PI,
             starts: Starts::Faster,
             chatter_switches: crate::optimal::CHATTER_SWITCHES,
+            repair_passes: 1,
             mirror: true,
         }
     }
@@ -88,6 +93,7 @@ impl Options {
         )?;
         count_in_range("grid", self.grid, 2, 2001, "must be between 2 and 2001")?;
         crate::optimal::chatter_switches_in_range(self.chatter_switches)?;
+        crate::optimal::repair_passes_in_range(self.repair_passes)?;
         in_range(
             "extent",
             self.extent,
@@ -220,6 +226,20 @@ impl ProblemBuilder {
     /// ```
     pub fn chatter_switches(mut self, n: usize) -> Self {
         self.options.chatter_switches = n;
+        self
+    }
+
+    /// Sets the passes of the optimal sweep's lateral repair, 1 (default) or 2
+    /// ([`OptimumOptions::repair_passes`]); `solve --optimal` makes the same.
+    ///
+    /// ```
+    /// use regionmap::pipeline::Problem;
+    /// assert!(Problem::builder().repair_passes(2).build().is_ok());
+    /// let err = Problem::builder().repair_passes(3).build().unwrap_err();
+    /// assert!(err.to_string().contains("repair_passes"));
+    /// ```
+    pub fn repair_passes(mut self, n: usize) -> Self {
+        self.options.repair_passes = n;
         self
     }
 
@@ -446,6 +466,7 @@ impl Problem {
         OptimumOptions {
             starts: self.options.starts,
             chatter_switches: self.options.chatter_switches,
+            repair_passes: self.options.repair_passes,
             ..OptimumOptions::at_tol(self.tolerance())
         }
     }
@@ -629,14 +650,22 @@ impl Problem {
             Some(n) => lattice.neighbours(n).collect(),
             None => lattice.cell(target),
         };
-        let wanted: Vec<Node> = neighbours.iter().copied().chain(parent).collect();
         // The chain's analyses only hand their optima on: no second order (the target's
         // own analysis, `analysis_of`, has it).
         let oopts = OptimumOptions {
             second_order: false,
             ..self.optimum_options()
         };
+        let two = self.options.repair_passes >= 2;
+        let mut wanted: Vec<Node> = neighbours.iter().copied().chain(parent).collect();
         if optimal {
+            if two {
+                // What the neighbours hand on is repaired from their neighbours' tree
+                // analyses.
+                for &n in &neighbours {
+                    wanted.extend(lattice.neighbours(n));
+                }
+            }
             // The answer's window and the tree analyses it needs, in one pass.
             let base = Vec::from_iter(node.or(parent));
             replay.prepare_with(&base, Some((&wanted, &oopts)));
@@ -653,7 +682,12 @@ impl Problem {
         }
         let analysis = if optimal {
             let tree = replay.tree_analyses(&wanted, &oopts);
-            self.analysis_of(&tree, target, &answer, &neighbours, parent)
+            let firsts = if two {
+                self.first_repairs(&tree, &neighbours, &oopts)
+            } else {
+                Vec::new()
+            };
+            self.analysis_of(&tree, &firsts, target, &answer, &neighbours, parent)
         } else {
             None
         };
@@ -671,11 +705,13 @@ impl Problem {
     }
 
     /// The analysis of `target` as the optimal sweep makes it: of its answer, from its
-    /// parent's (or anchor's) tree analysis, then repaired from its neighbours' (`tree`:
-    /// the tree analyses of both).
+    /// parent's (or anchor's) tree analysis, repaired from its neighbours' (`tree`: the
+    /// tree analyses of both), then with two repair passes from what those neighbours hand
+    /// on (`firsts`, see [`sweep::final_analysis`]).
     fn analysis_of(
         &self,
         tree: &HashMap<Node, Option<sweep::Search>>,
+        firsts: &[Option<Analysis>],
         target: [f64; 2],
         answer: &Answer,
         neighbours: &[Node],
@@ -695,7 +731,40 @@ impl Problem {
             .filter_map(get)
             .map(sweep::Search::link)
             .collect();
-        Some(sweep::final_analysis(&self.arm, &e, &own, &nbs, &oopts))
+        let first = sweep::repair_optimum(&self.arm, &e, &own, &nbs, &oopts).unwrap_or(own);
+        let changed: Vec<sweep::Link> = firsts.iter().flatten().map(sweep::link).collect();
+        Some(sweep::final_analysis(
+            &self.arm, &e, first, &changed, &oopts,
+        ))
+    }
+
+    /// What each of `neighbours` (grid nodes) hands on to the second lateral repair: its
+    /// tree analysis repaired from its neighbours' (`tree`), `Some` where that found a
+    /// faster optimum (see [`sweep::final_analysis`]), in parallel.
+    fn first_repairs(
+        &self,
+        tree: &HashMap<Node, Option<sweep::Search>>,
+        neighbours: &[Node],
+        oopts: &OptimumOptions,
+    ) -> Vec<Option<Analysis>> {
+        let lattice = self.lattice();
+        let get = |c: &Node| tree.get(c).and_then(Option::as_ref);
+        neighbours
+            .par_iter()
+            .map(|&n| {
+                let own = get(&n)?.clone().into_analysis();
+                let e = Endpoints {
+                    start: self.start,
+                    target: lattice.target(n),
+                };
+                let nbs: Vec<sweep::Link> = lattice
+                    .neighbours(n)
+                    .filter_map(|c| get(&c))
+                    .map(sweep::Search::link)
+                    .collect();
+                sweep::repair_optimum(&self.arm, &e, &own, &nbs, oopts).map(Analysis::compact)
+            })
+            .collect()
     }
 
     /// The three-switch answer for `target` (absolute angles), exactly as the sweep

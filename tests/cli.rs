@@ -351,3 +351,23 @@ fn starts_needs_optimal_and_a_known_value() {
         );
     }
 }
+
+#[test]
+fn repair_passes_needs_optimal_and_one_or_two() {
+    let out = run(&["solve", "--target", "1,2", "--repair-passes", "2"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(err.contains("--repair-passes: needs --optimal"), "{err}");
+    let sweep = ["sweep", "--grid", "5", "--optimal", "--csv", "/dev/null"];
+    for bad in [
+        "--repair-passes=0",
+        "--repair-passes=3",
+        "--repair-passes=-1",
+        "--repair-passes=x",
+    ] {
+        let out = run(&[&sweep[..], &[bad]].concat());
+        assert_eq!(out.status.code(), Some(2), "{bad}");
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        assert!(err.contains("repair"), "{bad}: {err}");
+    }
+}

@@ -231,27 +231,70 @@ fn solve_optimal_equals_the_optimal_sweep_at_grid_points() {
     picks.sort_unstable();
     picks.dedup();
     for k in picks {
-        let p = &sw.points[k];
-        let t = problem.solve_optimal(p.phi).unwrap();
-        let (Some(a), Some(b)) = (t.analysis.as_ref(), p.optimal.as_ref()) else {
-            assert!(t.analysis.is_none() && p.optimal.is_none(), "point {k}");
-            continue;
-        };
-        let (oa, ob) = (a.optimum.as_ref().unwrap(), b.optimum.as_ref().unwrap());
-        assert_eq!(oa.t_final, ob.t_final, "point {k}");
-        assert_eq!(oa.switch_counts(), ob.switch_counts());
-        assert_eq!(oa.first_sign(), ob.first_sign());
-        assert_eq!(oa.certificate.status, ob.certificate.status);
-        assert_eq!(
-            a.pmp.as_ref().map(|c| c.status),
-            b.pmp.as_ref().map(|c| c.status)
-        );
-        assert_eq!(oa.second_order.status, ob.second_order.status);
-        assert_eq!(oa.short, ob.short);
-        assert_eq!(oa.bunch, ob.bunch, "point {k}");
-        assert_eq!(oa.note, ob.note, "point {k}");
-        assert_eq!(a.extremals_found, b.extremals_found);
-        assert!(a.extremals_found >= usize::from(oa.certificate.status.is_certified()));
+        assert_solve_optimal_gives_the_point(&problem, sw, k);
+    }
+}
+
+/// `solve --optimal` at grid point `k` of the optimal sweep `sw` (of `problem`) gives the
+/// point's optimum: T, switchings, statuses, bunch, note and the extremals found.
+fn assert_solve_optimal_gives_the_point(problem: &Problem, sw: &sweep::Sweep, k: usize) {
+    let p = &sw.points[k];
+    let t = problem.solve_optimal(p.phi).unwrap();
+    let (Some(a), Some(b)) = (t.analysis.as_ref(), p.optimal.as_ref()) else {
+        assert!(t.analysis.is_none() && p.optimal.is_none(), "point {k}");
+        return;
+    };
+    let (oa, ob) = (a.optimum.as_ref().unwrap(), b.optimum.as_ref().unwrap());
+    assert_eq!(oa.t_final, ob.t_final, "point {k}");
+    assert_eq!(oa.switch_counts(), ob.switch_counts());
+    assert_eq!(oa.first_sign(), ob.first_sign());
+    assert_eq!(oa.certificate.status, ob.certificate.status);
+    assert_eq!(
+        a.pmp.as_ref().map(|c| c.status),
+        b.pmp.as_ref().map(|c| c.status)
+    );
+    assert_eq!(oa.second_order.status, ob.second_order.status);
+    assert_eq!(oa.short, ob.short);
+    assert_eq!(oa.bunch, ob.bunch, "point {k}");
+    assert_eq!(oa.note, ob.note, "point {k}");
+    assert_eq!(a.extremals_found, b.extremals_found);
+    assert!(a.extremals_found >= usize::from(oa.certificate.status.is_certified()));
+}
+
+/// At l = 0.6 (31×31) the chain runs on a slower structure along a diagonal of nodes and
+/// over a band of the right edge, and with two repair passes the optimal sweep's second carries
+/// the faster optimum on from the neighbours its first repair changed: `solve --optimal`
+/// gives the same there (it runs the first repair at the target's neighbours), and at
+/// nodes next to them whose optimum neither pass changed.
+#[test]
+fn solve_optimal_equals_the_optimal_sweep_where_the_second_repair_changed_it() {
+    let arm = Arm::paper().with_l(0.6).unwrap();
+    let problem = Problem::builder()
+        .arm(arm)
+        .grid(31)
+        .repair_passes(2)
+        .build()
+        .unwrap();
+    let ms = problem.sweep_optimal(&Silent).unwrap();
+    let sw = &ms.sweep;
+    // Nodes (i, j) at (i, j)·2π/15.
+    let step = TAU / 15.0;
+    for (i, j) in [
+        (10, 9),
+        (12, 3),
+        (13, 4),
+        (7, 5),
+        (13, 12),
+        (11, 10),
+        (12, 2),
+    ] {
+        let at = [i as f64 * step, j as f64 * step];
+        let k = sw
+            .points
+            .iter()
+            .position(|p| (p.phi[0] - at[0]).abs() < 1e-9 && (p.phi[1] - at[1]).abs() < 1e-9)
+            .unwrap();
+        assert_solve_optimal_gives_the_point(&problem, sw, k);
     }
 }
 

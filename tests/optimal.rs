@@ -1075,6 +1075,49 @@ fn near_the_mass_matrix_bound_a_much_faster_singular_neighbour_is_continued() {
     checked_lattice_m1_arc(target, DT_L06_JUMP);
 }
 
+/// Direct transcription at l = 0.6, (4π/3, 6π/5) (`docs/compare-dt-l0.6-second-repair.txt`,
+/// N = 400; N = 200 gives 2.451445 and 2.425650): from its section-2, zero and
+/// three-switch starts T = 2.451361 (M1 `+ − +`, M2 `− + − + −`), from the starts seeded
+/// with regionmap's structure T = 2.425549, its sign changes `[2, 2]`.
+const DT_L06_SECOND: [f64; 2] = [2.451361, 2.425549];
+
+/// At l = 0.6, (4π/3, 6π/5) on the 31×31 lattice, the chain, the node's own starts and its
+/// first lateral repair end at M1 `+ − +`, M2 `− + − + −`, T = 2.451339, where direct
+/// transcription's generic starts end too; a neighbour reaches M1 `− + −`, M2 `+ − +` in
+/// its first repair, and a second repair (`repair_passes` 2) carries that on to this node
+/// (with one pass T stays 2.451339): within 1e-4 of
+/// direct transcription seeded with it, a strict local minimum, its relay re-simulated at
+/// 1e-14, the mirrored target the same.
+#[test]
+fn near_the_mass_matrix_bound_a_second_lateral_repair_carries_a_faster_optimum_on() {
+    let arm = Arm::paper().with_l(0.6).unwrap();
+    let p = Problem::builder()
+        .arm(arm)
+        .grid(31)
+        .repair_passes(2)
+        .build()
+        .unwrap();
+    let target = [
+        4.0 * std::f64::consts::PI / 3.0,
+        6.0 * std::f64::consts::PI / 5.0,
+    ];
+    let o = certified_optimum_on(&p, target);
+    let [generic, seeded] = DT_L06_SECOND;
+    assert!(o.singular.is_none());
+    assert_eq!((o.switch_counts(), o.first_sign()), ([2, 2], [-1, 1]));
+    assert!((o.t_final - seeded).abs() < 1e-4, "{}", o.t_final);
+    assert!(o.t_final < generic - 0.02, "{}", o.t_final);
+    // With one pass, the slower optimum direct transcription's generic starts end at.
+    let one = Problem::builder().arm(arm).grid(31).build().unwrap();
+    assert!((certified_optimum_on(&one, target).t_final - generic).abs() < 1e-4);
+    assert_eq!(
+        o.second_order.status,
+        regionmap::status::SecondOrderStatus::StrictLocalMinimum
+    );
+    assert_relay_meets(&arm, &o, target);
+    assert_mirror_agrees_on(&p, target, &o);
+}
+
 /// At l = 0.6, (5.445, 2.094) (the 31×31 lattice's (26π/15, 2π/3)), direct transcription
 /// (N = 200, `docs/compare-dt-l0.6-band.txt`) reaches T = 2.456667 with M1 `+ − s +`, off
 /// its bounds on about [2.322, 2.432], and M2 `− + − +`. From a relay read off it (M1's

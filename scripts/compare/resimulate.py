@@ -9,7 +9,7 @@ direct_transcription.py), sharing no code with regionmap. Optima with a singular
 listed but not re-simulated here (tests/optimal_trajectory.rs does those).
 
     scripts/compare/resimulate.py [--binary B] [--random 0.5=100 0.2=50] [--seed 1]
-        [--targets L:PHI1,PHI2 ...] [--steps 4000]
+        [--targets L:PHI1,PHI2 ...] [--grid N] [--steps 4000]
 
 Standard library only.
 """
@@ -66,13 +66,15 @@ def main():
     ap.add_argument("--random", nargs="*", default=[])
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--targets", nargs="*", default=[])
+    ap.add_argument("--grid", type=int, help="solve on this lattice (as `sweep --grid`)")
     ap.add_argument("--steps", type=int, default=4000, help="RK4 steps per arc")
     a = ap.parse_args()
     cases = cases_of(a.random, a.targets, a.seed)
     worst, singular, failed = 0.0, [], []
     for l, tg in cases:
+        grid = ["--grid", str(a.grid)] if a.grid else []
         out = subprocess.run([a.binary, "solve", "--l", str(l), "--target", f"{tg[0]},{tg[1]}",
-                              "--optimal", "--json"], capture_output=True, text=True)
+                              "--optimal", "--json"] + grid, capture_output=True, text=True)
         opt = json.loads(out.stdout).get("optimal") if out.returncode == 0 else None
         if opt is None:
             failed.append((l, tg))

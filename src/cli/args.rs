@@ -258,6 +258,13 @@ pub struct SearchArgs {
     #[arg(long, value_name = "N", value_parser = number::<usize>,
           default_value_t = crate::optimal::CHATTER_SWITCHES)]
     pub chatter_switchings: usize,
+    /// With --optimal: passes of the lateral repair from the neighbours, 1 (the default) or
+    /// 2 (what each neighbour hands on repaired from its own neighbours first: a faster
+    /// optimum travels one grid step more; near the mass matrix's bound, e.g. l = 0.6, it
+    /// finds faster optima where the chain runs on a slower one; solve costs about 30 %
+    /// more).
+    #[arg(long, value_name = "N", value_parser = number::<usize>, default_value_t = 1)]
+    pub repair_passes: usize,
 }
 
 impl Default for SearchArgs {
@@ -265,6 +272,7 @@ impl Default for SearchArgs {
         Self {
             starts: StartsArg::Faster,
             chatter_switchings: crate::optimal::CHATTER_SWITCHES,
+            repair_passes: 1,
         }
     }
 }
@@ -283,6 +291,11 @@ impl SearchArgs {
         if self.chatter_switchings != crate::optimal::CHATTER_SWITCHES {
             return Err(CliError::usage(
                 "--chatter-switchings: needs --optimal (it extends the optimum search)",
+            ));
+        }
+        if self.repair_passes != 1 {
+            return Err(CliError::usage(
+                "--repair-passes: needs --optimal (it repairs the optimum search's answers)",
             ));
         }
         Ok(())
@@ -306,6 +319,7 @@ pub fn problem_with(
             StartsArg::All => crate::optimal::Starts::All,
         },
         chatter_switches: search.chatter_switchings,
+        repair_passes: search.repair_passes,
         ..Options::default()
     };
     let builder = Problem::builder().start(m.from).options(options);

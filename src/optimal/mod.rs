@@ -17,10 +17,10 @@ mod switching;
 
 pub use bunch::{Bunch, ORDER_TWO_RTOL, bunch};
 pub use certificate::{Certificate, CostateSample, PmpStatus, certify, normalized};
-pub(crate) use options::chatter_switches_in_range;
 pub use options::{
     CHATTER_SWITCHES, CHATTER_SWITCHES_RANGE, CertifyOptions, OptimumOptions, Starts,
 };
+pub(crate) use options::{chatter_switches_in_range, repair_passes_in_range};
 pub use second_order::{
     DoubleSwitch, EIGEN_TOL, STRICT_MARGIN, SecondOrder, double_switch, second_order,
     strict_bang_bang,

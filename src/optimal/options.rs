@@ -104,6 +104,20 @@ pub struct OptimumOptions {
     /// it: `solve --optimal` leaves it out along the chain of parents it replays (only
     /// the target's verdict is reported).
     pub second_order: bool,
+    /// Passes of the optimal sweep's lateral repair, 1 (default) or 2 (`--repair-passes`):
+    /// with 2, a target is repaired again from what its neighbours hand on, each one's tree
+    /// analysis repaired from its own neighbours', so a faster optimum travels one more grid
+    /// step ([`crate::sweep::final_analysis`]). At l = 0.2 and 0.5 it changes no optimal
+    /// sweep (31×31, 61×61); near the mass matrix's bound (l = 0.6) it lowers T_opt at 26
+    /// targets of the 31×31 map and 78 of the 61×61, and it costs `solve --optimal` the
+    /// tree analyses of the ring of nodes two steps away (about 30 % over the comparison
+    /// targets).
+    pub repair_passes: usize,
+}
+
+/// The rule of [`OptimumOptions::repair_passes`]: 1 or 2.
+pub(crate) fn repair_passes_in_range(n: usize) -> Result<(), OptionError> {
+    count_in_range("repair_passes", n, 1, 2, "must be 1 or 2")
 }
 
 /// The fewest and most switchings [`OptimumOptions::chatter_switches`] may ask for.
@@ -139,6 +153,7 @@ impl Default for OptimumOptions {
             starts: Starts::Faster,
             chatter_switches: CHATTER_SWITCHES,
             second_order: true,
+            repair_passes: 1,
         }
     }
 }
@@ -183,6 +198,7 @@ impl OptimumOptions {
             "must be between 1 and 10000",
         )?;
         chatter_switches_in_range(self.chatter_switches)?;
+        repair_passes_in_range(self.repair_passes)?;
         self.certify.validate()
     }
 }

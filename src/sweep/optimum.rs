@@ -15,8 +15,10 @@
 //! analyses, each of the node's three-switch tree value (its answer before the lateral
 //! repair, so that one target's replay needs
 //! no final answers along its chain); a node's own analysis is of its final answer (the
-//! same where the repair changed nothing), then repaired once from the neighbours' tree
-//! analyses ([`repair_optimum`]), in the sweep and for one target alike.
+//! same where the repair changed nothing), then repaired from the neighbours' tree
+//! analyses ([`repair_optimum`]) and, with [`OptimumOptions::repair_passes`] 2, once more
+//! from those tree analyses repaired alike where that found a faster optimum
+//! ([`final_analysis`]), in the sweep and for one target alike.
 
 use std::collections::BTreeMap;
 
@@ -87,6 +89,17 @@ impl Search {
             o.compact();
         }
         self
+    }
+
+    /// The analysis of this search, without a certificate of the three-switch control
+    /// (what a neighbour's repair reads of it is the same).
+    pub fn into_analysis(self) -> Analysis {
+        Analysis {
+            pmp: None,
+            optimum: self.optimum,
+            extremals_found: self.extremals_found,
+            others: self.others,
+        }
     }
 }
 
@@ -583,8 +596,10 @@ fn pick(found: Vec<Optimum>) -> (Option<Optimum>, usize, Vec<Relay>) {
 /// (its three-switch answer before the lateral repair, as `solve` can replay it along one
 /// chain); a node's own analysis is that, or where the repair changed its answer, the
 /// analysis of its final answer from its parent's tree analysis; then it is repaired from
-/// its neighbours' tree analyses ([`repair_optimum`]). Where the sweep mirrored half the
-/// grid ([`Sweep::mirrored`]), so does its analysis ([`Analysis::mirrored`]).
+/// its neighbours' tree analyses ([`repair_optimum`]), and with two repair passes again
+/// from the neighbours' tree analyses repaired alike ([`final_analysis`]). Where the sweep
+/// mirrored half the grid
+/// ([`Sweep::mirrored`]), so does its analysis ([`Analysis::mirrored`]).
 pub fn analyse_sweep(
     map: &RegionMap,
     sweep: &mut Sweep,
@@ -631,25 +646,37 @@ pub fn analyse_sweep(
         .collect();
     let finals: BTreeMap<usize, Option<Box<Analysis>>> =
         with_mirrors(sym, solved_finals).into_iter().collect();
-    let own = |k: usize| finals.get(&k).unwrap_or(&analyses[k]).as_deref();
-    let repaired = repair_sweep(&arm, &lattice, points, own, &analyses, sym, opts);
+    let repaired = repair_sweep(&arm, &lattice, points, &finals, &analyses, sym, opts);
     for (p, a) in sweep.points.iter_mut().zip(repaired) {
         p.optimal = a;
     }
 }
 
-/// The analysis a target reports: `own` repaired from its neighbours' tree analyses
-/// ([`repair_optimum`]); where its search ended short on an order-2 arc, gone on with
-/// more switchings ([`optimal::go_on_chattering`]); then the bunch of switchings read
-/// ([`optimal::read_bunch`]). The sweep and `solve` alike.
+/// The analysis a target reports, from `first`, its analysis after the first lateral
+/// repair ([`repair_optimum`] from its neighbours' tree analyses, or its own analysis where
+/// that found nothing faster): repaired a second time from `handed` (empty with one repair
+/// pass, [`OptimumOptions::repair_passes`]), what its neighbours hand on (in the order of
+/// [`Lattice::neighbours`]: each one's tree analysis where the same first repair of it
+/// found a faster optimum); where its search ended short on an
+/// order-2 arc, gone on with more switchings ([`optimal::go_on_chattering`]); then the
+/// bunch of switchings read ([`optimal::read_bunch`]). The sweep and `solve` alike.
+///
+/// The second pass carries a faster optimum one more grid step: where the chain of
+/// parents runs on a slower sheet of extremals over a band of nodes, the first pass
+/// reaches the band's edge only (l = 0.6, 61×61: the second lowers T_opt at 78 more
+/// targets, by up to 0.78; at l = 0.2 and 0.5 it changes no T_opt).
 pub fn final_analysis(
     arm: &Arm,
     e: &Endpoints,
-    own: &Analysis,
-    nbs: &[Link],
+    first: Analysis,
+    handed: &[Link],
     opts: &OptimumOptions,
 ) -> Analysis {
-    let mut a = repair_optimum(arm, e, own, nbs, opts).unwrap_or_else(|| own.clone());
+    let mut a = if handed.is_empty() {
+        first
+    } else {
+        repair_optimum(arm, e, &first, handed, opts).unwrap_or(first)
+    };
     if let Ok(o) = &mut a.optimum {
         let before = o.certificate.status.is_certified();
         optimal::go_on_chattering(arm, e, o, opts);
@@ -662,38 +689,82 @@ pub fn final_analysis(
     a
 }
 
-/// [`repair_optimum`] at every analysed node (`own`) from its grid neighbours' tree
-/// analyses (one Jacobi pass: every node reads the tree values only), in parallel (with
-/// `sym`, at the solved nodes, mirrored at the others).
-fn repair_sweep<'a>(
+/// The lateral repair of the sweep, in Jacobi passes in parallel (with `sym`, at the solved
+/// nodes, mirrored at the others): [`repair_optimum`] of every analysed node's own analysis
+/// (its tree analysis, or `finals` where that differs) from its neighbours' tree analyses,
+/// then [`final_analysis`]; with [`OptimumOptions::repair_passes`] 2, from what the
+/// neighbours hand on: each one's tree analysis repaired the same way, where that found a
+/// faster optimum.
+fn repair_sweep(
     arm: &Arm,
     lattice: &Lattice,
     points: &[super::GridPoint],
-    own: impl Fn(usize) -> Option<&'a Analysis> + Sync,
+    finals: &BTreeMap<usize, Option<Box<Analysis>>>,
     analyses: &[Option<Box<Analysis>>],
     sym: Option<Symmetry>,
     opts: &OptimumOptions,
 ) -> Vec<Option<Box<Analysis>>> {
+    let e = |k: usize| Endpoints {
+        start: lattice.start,
+        target: points[k].phi,
+    };
+    let first_repair = |k: usize, own: &Analysis| {
+        repair_optimum(
+            arm,
+            &e(k),
+            own,
+            &neighbour_links(lattice, analyses, k),
+            opts,
+        )
+    };
+    let mut handed: Vec<Option<Box<Analysis>>> = (0..analyses.len())
+        .into_par_iter()
+        .map(|k| {
+            if opts.repair_passes < 2 || !computed(sym, k) {
+                return None;
+            }
+            let a = first_repair(k, analyses[k].as_deref()?)?;
+            Some(Box::new(a.compact()))
+        })
+        .collect();
+    mirror_the_rest(sym, &mut handed);
+    let handed = &handed;
     let mut out: Vec<Option<Box<Analysis>>> = (0..analyses.len())
         .into_par_iter()
         .map(|k| {
             if !computed(sym, k) {
                 return None;
             }
-            let own = own(k)?;
-            let nbs: Vec<Link> = lattice
-                .neighbours(lattice.node(k))
-                .filter_map(|c| analyses[lattice.index(c)?].as_deref().map(link))
-                .collect();
-            let e = Endpoints {
-                start: lattice.start,
-                target: points[k].phi,
-            };
-            Some(Box::new(final_analysis(arm, &e, own, &nbs, opts).compact()))
+            let own = match finals.get(&k) {
+                Some(own) => own.as_deref(),
+                None => analyses[k].as_deref(),
+            }?;
+            let first = first_repair(k, own).unwrap_or_else(|| own.clone());
+            let a = final_analysis(
+                arm,
+                &e(k),
+                first,
+                &neighbour_links(lattice, handed, k),
+                opts,
+            );
+            Some(Box::new(a.compact()))
         })
         .collect();
     mirror_the_rest(sym, &mut out);
     out
+}
+
+/// What the grid neighbours of node `k` with a value in `values` hand on, in the order of
+/// [`Lattice::neighbours`].
+fn neighbour_links<'v>(
+    lattice: &Lattice,
+    values: &'v [Option<Box<Analysis>>],
+    k: usize,
+) -> Vec<Link<'v>> {
+    lattice
+        .neighbours(lattice.node(k))
+        .filter_map(|c| values[lattice.index(c)?].as_deref().map(link))
+        .collect()
 }
 
 #[cfg(test)]
