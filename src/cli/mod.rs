@@ -67,8 +67,11 @@ pub enum Command {
     /// Classifies the target by the traced Φ0(l), solves system (3.2) for the modes of its
     /// region along the lattice's continuation chain (exactly the sweep's answer where the
     /// target is a grid point) and prints the fastest, re-verified by simulation, as text
-    /// or --json. With --optimal: its maximum-principle certificate and a faster control
-    /// with any number of switchings and singular arcs, searched locally from it.
+    /// or --json. With --optimal: its maximum-principle certificate and the fastest
+    /// certified control found with any number of switchings and singular arcs, searched
+    /// along the same chain from the start (the parents' optima, every three-switch mode,
+    /// the modes stopped on a constraint) and repaired from the neighbours, as the optimal
+    /// sweep does: not a proof of global optimality (README, "True optimum").
     Solve(SolveArgs),
     /// Trace the boundary Φ0(l) (semi-inverse method) and write its points as CSV.
     ///

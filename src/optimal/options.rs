@@ -109,7 +109,7 @@ pub struct OptimumOptions {
     /// analysis repaired from its own neighbours', so a faster optimum travels one more grid
     /// step ([`crate::sweep::final_analysis`]). At l = 0.2 and 0.5 it changes no optimal
     /// sweep (31×31, 61×61); near the mass matrix's bound (l = 0.6) it lowers T_opt at 26
-    /// targets of the 31×31 map and 78 of the 61×61, and it costs `solve --optimal` the
+    /// targets of the 31×31 map and 80 of the 61×61, and it costs `solve --optimal` the
     /// tree analyses of the ring of nodes two steps away (about 30 % over the comparison
     /// targets).
     pub repair_passes: usize,

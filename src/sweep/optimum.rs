@@ -663,7 +663,7 @@ pub fn analyse_sweep(
 ///
 /// The second pass carries a faster optimum one more grid step: where the chain of
 /// parents runs on a slower sheet of extremals over a band of nodes, the first pass
-/// reaches the band's edge only (l = 0.6, 61×61: the second lowers T_opt at 78 more
+/// reaches the band's edge only (l = 0.6, 61×61: the second lowers T_opt at 80 more
 /// targets, by up to 0.78; at l = 0.2 and 0.5 it changes no T_opt).
 pub fn final_analysis(
     arm: &Arm,
