@@ -762,7 +762,7 @@ impl Problem {
                     .filter_map(|c| get(&c))
                     .map(sweep::Search::link)
                     .collect();
-                sweep::repair_optimum(&self.arm, &e, &own, &nbs, oopts).map(Analysis::compact)
+                sweep::repair_optimum(&self.arm, &e, &own, &nbs, oopts)
             })
             .collect()
     }

@@ -277,8 +277,7 @@ fn solve_optimal_equals_the_optimal_sweep_where_the_second_repair_changed_it() {
         .unwrap();
     let ms = problem.sweep_optimal(&Silent).unwrap();
     let sw = &ms.sweep;
-    // Nodes (i, j) at (i, j)·2π/15.
-    let step = TAU / 15.0;
+    // Nodes (i, j) at (i, j)·2π/15 (doubled lattice coordinates 2i, 2j).
     for (i, j) in [
         (10, 9),
         (12, 3),
@@ -288,11 +287,9 @@ fn solve_optimal_equals_the_optimal_sweep_where_the_second_repair_changed_it() {
         (11, 10),
         (12, 2),
     ] {
-        let at = [i as f64 * step, j as f64 * step];
         let k = sw
-            .points
-            .iter()
-            .position(|p| (p.phi[0] - at[0]).abs() < 1e-9 && (p.phi[1] - at[1]).abs() < 1e-9)
+            .lattice
+            .index(sweep::Node { a: 2 * i, b: 2 * j })
             .unwrap();
         assert_solve_optimal_gives_the_point(&problem, sw, k);
     }

@@ -717,14 +717,14 @@ fn repair_sweep(
             opts,
         )
     };
+    let two = opts.repair_passes >= 2;
     let mut handed: Vec<Option<Box<Analysis>>> = (0..analyses.len())
         .into_par_iter()
         .map(|k| {
-            if opts.repair_passes < 2 || !computed(sym, k) {
+            if !two || !computed(sym, k) {
                 return None;
             }
-            let a = first_repair(k, analyses[k].as_deref()?)?;
-            Some(Box::new(a.compact()))
+            Some(Box::new(first_repair(k, analyses[k].as_deref()?)?))
         })
         .collect();
     mirror_the_rest(sym, &mut handed);
@@ -739,7 +739,12 @@ fn repair_sweep(
                 Some(own) => own.as_deref(),
                 None => analyses[k].as_deref(),
             }?;
-            let first = first_repair(k, own).unwrap_or_else(|| own.clone());
+            let first = if two && !finals.contains_key(&k) {
+                // Its own analysis is its tree analysis: repaired already, to hand on.
+                handed[k].as_deref().unwrap_or(own).clone()
+            } else {
+                first_repair(k, own).unwrap_or_else(|| own.clone())
+            };
             let a = final_analysis(
                 arm,
                 &e(k),
